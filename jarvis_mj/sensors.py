@@ -1,0 +1,268 @@
+"""Simulated sensors: a Kinect-like depth camera and an OpenNI-like skeleton tracker.
+
+Both hand perception exactly what a real robot would get: a metric z-depth image with its
+calibration (as :class:`perception.DepthFrame`), and noisy elbow/hand points (as
+:class:`perception.Skeleton`). Noise is drawn from the episode's generator only.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from jarvis_mj.errors import ConfigError, RenderError
+from jarvis_mj.scene import SceneNames
+from perception import CameraIntrinsics, DepthFrame, Skeleton
+
+__all__ = [
+    "DepthCamera",
+    "DepthNoise",
+    "SkeletonNoise",
+    "SkeletonTracker",
+    "camera_intrinsics",
+    "world_from_optical",
+]
+
+# MuJoCo cameras look along -z with +y up; the optical frame looks along +z with +y down.
+_OPTICAL_FROM_MUJOCO = np.diag([1.0, -1.0, -1.0])
+
+
+@dataclass(frozen=True, kw_only=True)
+class DepthNoise:
+    """Kinect-like depth errors [m].
+
+    ``sigma_at_1m_m`` is the Gaussian noise at 1 m, growing with depth squared;
+    ``quantization_at_1m_m`` the depth step at 1 m, also growing with depth squared (disparity
+    quantisation); pixels next to a depth jump larger than ``edge_jump_m`` lose their return with
+    probability ``edge_dropout``; beyond ``max_range_m`` or nearer than ``min_range_m`` there is
+    no return; ``random_dropout`` of the other pixels are lost at random.
+    """
+
+    enabled: bool = True
+    sigma_at_1m_m: float = 0.0015
+    quantization_at_1m_m: float = 0.001
+    edge_jump_m: float = 0.05
+    edge_dropout: float = 0.5
+    random_dropout: float = 0.0
+    min_range_m: float = 0.4
+    max_range_m: float = 4.0
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (
+            ("sigma_at_1m_m", 0.0, 0.05),
+            ("quantization_at_1m_m", 0.0, 0.05),
+            ("edge_jump_m", 0.001, 1.0),
+            ("edge_dropout", 0.0, 1.0),
+            ("random_dropout", 0.0, 0.9),
+            ("min_range_m", 0.0, 2.0),
+            ("max_range_m", 0.5, 20.0),
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and lo <= v <= hi):
+                raise ConfigError(f"depth_noise.{name} must be in [{lo}, {hi}]; got {v!r}")
+
+    def apply(self, depth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Noisy copy of a clean z-depth image (H, W) float32; 0 marks no return."""
+        z = depth.astype(np.float32, copy=True)
+        valid = (z > self.min_range_m) & (z < self.max_range_m)
+        if self.sigma_at_1m_m > 0:
+            z += (rng.standard_normal(z.shape) * self.sigma_at_1m_m).astype(np.float32) * z * z
+        if self.quantization_at_1m_m > 0:
+            step = np.maximum(self.quantization_at_1m_m * z * z, 1e-6)
+            z = np.round(z / step) * step
+        if self.edge_dropout > 0:
+            gx = np.zeros_like(z, dtype=bool)
+            jump_x = np.abs(np.diff(depth, axis=1)) > self.edge_jump_m
+            jump_y = np.abs(np.diff(depth, axis=0)) > self.edge_jump_m
+            gx[:, 1:] |= jump_x
+            gx[:, :-1] |= jump_x
+            gx[1:, :] |= jump_y
+            gx[:-1, :] |= jump_y
+            valid &= ~(gx & (rng.random(z.shape) < self.edge_dropout))
+        if self.random_dropout > 0:
+            valid &= rng.random(z.shape) >= self.random_dropout
+        z[~valid] = 0.0
+        return z.astype(np.float32, copy=False)
+
+
+def camera_intrinsics(model: mujoco.MjModel, camera: str, width: int, height: int) -> CameraIntrinsics:
+    """Pinhole intrinsics [px] of a MuJoCo camera rendered at ``width`` x ``height``.
+
+    MuJoCo's vertical field of view spans the image height; pixels are square and the principal
+    point sits at the image centre, in the convention where pixel (u, v) has its centre at
+    integer coordinates.
+    """
+    fovy = math.radians(float(model.cam_fovy[model.camera(camera).id]))
+    fy = 0.5 * height / math.tan(0.5 * fovy)
+    return CameraIntrinsics(
+        fx=fy, fy=fy, cx=(width - 1) / 2.0, cy=(height - 1) / 2.0, width=width, height=height
+    )
+
+
+def world_from_optical(data: mujoco.MjData, camera_id: int) -> np.ndarray:
+    """(4, 4) pose of the camera's optical frame (x right, y down, z forward) in world."""
+    pose = np.eye(4)
+    pose[:3, :3] = data.cam_xmat[camera_id].reshape(3, 3) @ _OPTICAL_FROM_MUJOCO
+    pose[:3, 3] = data.cam_xpos[camera_id]
+    return pose
+
+
+class DepthCamera:
+    """Renders metric z-depth from a model camera as a :class:`perception.DepthFrame`.
+
+    Only collision geometry (groups 0, 1, 3) is drawn: what a depth sensor sees of the robot is
+    its shape, and the visual meshes cost most of the render time on the CPU renderer.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        camera: str = SceneNames.camera,
+        noise: DepthNoise | None = None,
+        geom_groups: tuple[int, ...] = (0, 1, 3),
+    ) -> None:
+        try:
+            self._cam_id = model.camera(camera).id
+        except KeyError:
+            known = [model.camera(i).name for i in range(model.ncam)]
+            raise ConfigError(f"camera {camera!r} not in the model; known cameras: {known}") from None
+        width, height = (int(v) for v in model.cam_resolution[self._cam_id])
+        if width <= 1 or height <= 1:
+            width, height = 640, 480
+        self.width, self.height = width, height
+        self.intrinsics = camera_intrinsics(model, camera, width, height)
+        self.noise = noise
+        try:
+            self._renderer = mujoco.Renderer(model, height=height, width=width)
+        except Exception as exc:  # the GL backend raises plain Exceptions of several kinds
+            raise RenderError(
+                "headless rendering is unavailable: MuJoCo could not create an OpenGL context "
+                f"(MUJOCO_GL={__import__('os').environ.get('MUJOCO_GL')!r}; {exc}). Install Mesa's "
+                "EGL (Debian: apt-get install libegl1 libgl1-mesa-dri) and set MUJOCO_GL=egl, or "
+                "use MUJOCO_GL=osmesa with libosmesa6."
+            ) from exc
+        self._renderer.enable_depth_rendering()
+        self._option = mujoco.MjvOption()
+        self._option.geomgroup[:] = 0
+        for g in geom_groups:
+            self._option.geomgroup[g] = 1
+        self._option.sitegroup[:] = 0
+
+    def render_clean(self, data: mujoco.MjData) -> np.ndarray:
+        """Noise-free z-depth (H, W) float32 [m], rows top-down."""
+        self._renderer.update_scene(data, camera=self._cam_id, scene_option=self._option)
+        return np.asarray(self._renderer.render(), dtype=np.float32)
+
+    def capture(self, data: mujoco.MjData, rng: np.random.Generator | None = None) -> DepthFrame:
+        """One depth frame at ``data.time``, with noise when configured (needs ``rng``)."""
+        depth = self.render_clean(data)
+        far = float(self._renderer.model.vis.map.zfar * self._renderer.model.stat.extent)
+        depth[depth >= 0.999 * far] = 0.0
+        if self.noise is not None and self.noise.enabled:
+            if rng is None:
+                raise ValueError("rng is required when depth noise is enabled")
+            depth = self.noise.apply(depth, rng)
+        return DepthFrame(
+            depth_m=depth,
+            intrinsics=self.intrinsics,
+            world_from_camera=world_from_optical(data, self._cam_id),
+            stamp_s=float(data.time),
+        )
+
+    def close(self) -> None:
+        self._renderer.close()
+
+
+@dataclass(frozen=True, kw_only=True)
+class SkeletonNoise:
+    """OpenNI-like tracking errors.
+
+    ``jitter_m``: Gaussian std per axis [m]; ``latency_frames``: how many frames old each
+    report is; ``dropout_rate_hz`` / ``dropout_max_s``: lost-track episodes (NaN) starting at
+    that mean rate and lasting up to that long; ``outlier_rate_hz`` / ``outlier_max_frames``:
+    bursts in which one joint jumps to the head, as the paper reports.
+    """
+
+    jitter_m: float = 0.003
+    latency_frames: int = 1
+    dropout_rate_hz: float = 0.0
+    dropout_max_s: float = 0.3
+    outlier_rate_hz: float = 0.0
+    outlier_max_frames: int = 3
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (
+            ("jitter_m", 0.0, 0.1),
+            ("latency_frames", 0, 30),
+            ("dropout_rate_hz", 0.0, 10.0),
+            ("dropout_max_s", 0.0, 5.0),
+            ("outlier_rate_hz", 0.0, 10.0),
+            ("outlier_max_frames", 1, 60),
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and lo <= v <= hi):
+                raise ConfigError(f"skeleton_noise.{name} must be in [{lo}, {hi}]; got {v!r}")
+        if not isinstance(self.latency_frames, int) or not isinstance(self.outlier_max_frames, int):
+            raise ConfigError("skeleton_noise.latency_frames and outlier_max_frames must be integers")
+
+
+class SkeletonTracker:
+    """Elbow and hand points in world [m] from the human's sites, with tracker errors."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        noise: SkeletonNoise | None = None,
+        rate_hz: float = 30.0,
+        names: SceneNames | None = None,
+    ) -> None:
+        names = names or SceneNames()
+        self.noise = noise or SkeletonNoise(jitter_m=0.0, latency_frames=0)
+        self.dt = 1.0 / rate_hz
+        self._elbow = model.site(names.elbow_site).id
+        self._hand = model.site(names.hand_site).id
+        self._head = model.site(names.head_site).id
+        self._history: collections.deque[tuple[np.ndarray, np.ndarray]] = collections.deque(
+            maxlen=self.noise.latency_frames + 1
+        )
+        self._dropout_left_s = 0.0
+        self._outlier_left = 0
+        self._outlier_joint = 0
+        self.outliers_injected = 0
+        self.dropouts_injected = 0
+
+    def read(self, data: mujoco.MjData, rng: np.random.Generator) -> Skeleton:
+        """The tracker's report at ``data.time``: call once per camera frame."""
+        n = self.noise
+        elbow = data.site_xpos[self._elbow].copy()
+        hand = data.site_xpos[self._hand].copy()
+        self._history.append((elbow, hand))
+        elbow, hand = (p.copy() for p in self._history[0])
+        if n.jitter_m > 0:
+            elbow += rng.normal(0.0, n.jitter_m, 3)
+            hand += rng.normal(0.0, n.jitter_m, 3)
+        p_outlier = 1.0 - math.exp(-n.outlier_rate_hz * self.dt)
+        if self._outlier_left == 0 and n.outlier_rate_hz > 0 and rng.random() < p_outlier:
+            self._outlier_left = int(rng.integers(1, n.outlier_max_frames + 1))
+            self._outlier_joint = int(rng.integers(0, 2))
+            self.outliers_injected += 1
+        if self._outlier_left > 0:
+            self._outlier_left -= 1
+            head = data.site_xpos[self._head] + rng.normal(0.0, 0.02, 3)
+            if self._outlier_joint == 0:
+                elbow = head
+            else:
+                hand = head
+        p_drop = 1.0 - math.exp(-n.dropout_rate_hz * self.dt)
+        if self._dropout_left_s <= 0 and n.dropout_rate_hz > 0 and rng.random() < p_drop:
+            self._dropout_left_s = float(rng.uniform(self.dt, max(n.dropout_max_s, self.dt)))
+            self.dropouts_injected += 1
+        if self._dropout_left_s > 0:
+            self._dropout_left_s -= self.dt
+            elbow = np.full(3, np.nan)
+            hand = np.full(3, np.nan)
+        return Skeleton(elbow=elbow, hand=hand, stamp_s=float(data.time))
