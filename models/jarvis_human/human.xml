@@ -9,7 +9,7 @@
   <default>
     <default class="human">
       <joint damping="2" armature="0.02"/>
-      <position kp="800" dampratio="1" forcerange="-80 80"/>
+      <position kp="2500" dampratio="1" forcerange="-150 150"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2"/>
       </default>
@@ -81,9 +81,9 @@
       ctrlrange="-1.5 1.5"/>
     <position class="human" name="elbow" joint="elbow" ctrlrange="0 2.5"/>
     <position class="human" name="wrist_pronation" joint="wrist_pronation" ctrlrange="-1.6 1.6"
-      kp="150"/>
-    <position class="human" name="wrist_flexion" joint="wrist_flexion" ctrlrange="-1.2 1.2" kp="150"/>
+      kp="300"/>
+    <position class="human" name="wrist_flexion" joint="wrist_flexion" ctrlrange="-1.2 1.2" kp="300"/>
     <position class="human" name="wrist_deviation" joint="wrist_deviation" ctrlrange="-0.5 0.5"
-      kp="150"/>
+      kp="300"/>
   </actuator>
 </mujoco>

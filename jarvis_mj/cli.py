@@ -1,0 +1,162 @@
+"""``jarvis-mj``: run an episode, evaluate a batch, list scenarios, run a benchmark."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from jarvis_mj.errors import JarvisError
+
+__all__ = ["main"]
+
+
+def _positive_int(name: str):  # type: ignore[no-untyped-def]
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer; got {text!r}") from None
+        if value < 0 or (value == 0 and name != "--seed"):
+            raise argparse.ArgumentTypeError(f"{name} must be positive; got {value}")
+        return value
+
+    return parse
+
+
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--min-success must be a number; got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"--min-success must be in [0, 1]; got {value}")
+    return value
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="jarvis-mj", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    ep = sub.add_parser("episode", help="run one seeded episode")
+    ep.add_argument("--scenario", default="nominal", help="built-in name or a .toml file")
+    ep.add_argument("--seed", type=_positive_int("--seed"), default=0)
+    ep.add_argument("--rrd", type=Path, help="save a Rerun recording here")
+    ep.add_argument("--spawn", action="store_true", help="open the Rerun viewer live")
+    ep.add_argument("--json", type=Path, help="write the episode record here")
+
+    ev = sub.add_parser("eval", help="run a seeded batch and summarise success rates")
+    ev.add_argument("--scenario", action="append", required=True, help="repeatable")
+    ev.add_argument("--episodes", type=_positive_int("--episodes"), default=20)
+    ev.add_argument("--workers", type=_positive_int("--workers"), default=os.cpu_count() or 1)
+    ev.add_argument("--seed", type=_positive_int("--seed"), default=0, help="first seed")
+    ev.add_argument("--json", type=Path, required=True, help="JSON lines, one per episode")
+    ev.add_argument("--resume", action="store_true", help="skip episodes already in --json")
+    ev.add_argument("--min-success", type=_fraction, help="exit 1 if a scenario falls below")
+    ev.add_argument("--record-failures", type=Path, help="save an .rrd of each failed episode")
+    ev.add_argument("--no-progress", action="store_true")
+
+    sub.add_parser("scenarios", help="list the built-in scenarios")
+
+    bp = sub.add_parser("bench", help="run a benchmark from bench/")
+    bp.add_argument("name", choices=["perception", "planner", "loop"])
+    return p
+
+
+def _episode(args: argparse.Namespace) -> int:
+    from jarvis_mj.episode import build_episode
+
+    if args.spawn and args.rrd is None:
+        pass
+    episode = build_episode(args.scenario, args.seed)
+    observer = None
+    if args.rrd is not None or args.spawn:
+        from jarvis_mj.viz import Recorder
+
+        observer = Recorder(rrd_path=args.rrd, spawn=args.spawn)
+    result = episode.run(observer)
+    record = result.to_dict()
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    print(
+        f"{result.scenario} seed {result.seed}: {result.outcome} ({result.reason}); "
+        f"handover {result.time_to_handover_s if result.time_to_handover_s is not None else '-'} s, "
+        f"min clearance {1000 * result.min_clearance_m:.0f} mm, sim {result.sim_s:.1f} s in "
+        f"{result.wall_s:.1f} s wall"
+    )
+    if args.json is not None:
+        print(f"record: {args.json}")
+    if args.rrd is not None:
+        print(f"Rerun recording: {args.rrd}  (view with: rerun {args.rrd})")
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from jarvis_mj.evaluate import format_table, run_batch, summarize
+
+    records = run_batch(
+        args.scenario,
+        args.episodes,
+        args.json,
+        workers=args.workers,
+        seed=args.seed,
+        resume=args.resume,
+        progress=not args.no_progress,
+        record_failures=args.record_failures,
+    )
+    summaries = summarize(records)
+    print(format_table(summaries))
+    print(f"records: {args.json}")
+    if args.min_success is not None:
+        low = [s for s in summaries if s.rate < args.min_success]
+        for s in low:
+            print(
+                f"FAIL: {s.scenario} success {100 * s.rate:.0f}% < {100 * args.min_success:.0f}%",
+                file=sys.stderr,
+            )
+        if low:
+            return 1
+    return 0
+
+
+def _scenarios() -> int:
+    from jarvis_mj.scenario import builtin_names, load_scenario
+
+    for name in builtin_names():
+        print(f"{name:16s} {load_scenario(name).description}")
+    return 0
+
+
+def _bench(name: str) -> int:
+    import runpy
+
+    path = Path(__file__).resolve().parent.parent / "bench" / f"{name}.py"
+    if not path.is_file():
+        raise JarvisError(f"benchmark {path} not found (benchmarks run from a source checkout)")
+    runpy.run_path(str(path), run_name="__main__")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "episode":
+            return _episode(args)
+        if args.command == "eval":
+            return _eval(args)
+        if args.command == "scenarios":
+            return _scenarios()
+        return _bench(args.name)
+    except JarvisError as exc:
+        print(f"jarvis-mj: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("jarvis-mj: interrupted; finished episodes are in the JSON file", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

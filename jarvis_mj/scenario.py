@@ -1,0 +1,312 @@
+"""Scenarios: TOML files of plain data, validated field by field, sampled per seed.
+
+A scenario file has these top-level keys (every one optional except ``name``)::
+
+    name, description, expect ("handover" | "keep"), time_limit_s, camera_rate_hz,
+    hold_duration_s, mix (list of scenario names: each episode runs one, drawn by seed),
+    [scene.robot] [scene.human] [scene.board] [scene.camera]   -> jarvis_mj.scene configs
+    [human]                                                     -> jarvis_mj.human.HumanBehaviour
+    [depth_noise] [skeleton_noise]                              -> jarvis_mj.sensors
+    [perception] [controller]                                   -> PerceptionConfig / ControllerConfig
+    [faults]                                                    -> jarvis_mj.faults.FaultConfig
+    [randomize]  "dotted.path" = [low, high] | {choice = [...]}
+
+``[randomize]`` draws from the episode's generator: ``[low, high]`` is uniform (element-wise
+for vectors, given as ``[[lows...], [highs...]]``), ``{choice = [...]}`` picks one.
+Every error names the file, the field and what is accepted.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jarvis_mj.errors import ConfigError
+from jarvis_mj.faults import FaultConfig
+from jarvis_mj.human import HumanBehaviour
+from jarvis_mj.scene import BoardConfig, CameraConfig, HumanConfig, RobotConfig, SceneConfig
+from jarvis_mj.sensors import DepthNoise, SkeletonNoise
+
+__all__ = ["EpisodeSpec", "Scenario", "builtin_names", "load_scenario"]
+
+_TOP_KEYS = {
+    "name",
+    "description",
+    "expect",
+    "time_limit_s",
+    "camera_rate_hz",
+    "hold_duration_s",
+    "mix",
+    "scene",
+    "human",
+    "depth_noise",
+    "skeleton_noise",
+    "perception",
+    "controller",
+    "faults",
+    "randomize",
+}
+_SCENE_SECTIONS = {
+    "robot": RobotConfig,
+    "human": HumanConfig,
+    "board": BoardConfig,
+    "camera": CameraConfig,
+}
+_EXPECT = ("handover", "keep")
+
+
+def _field_types(cls: type) -> dict[str, Any]:
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.init}
+
+
+def _coerce(value: Any, hint: Any, where: str) -> Any:
+    """Check ``value`` against a simple type hint; lists become tuples."""
+    origin = typing.get_origin(hint)
+    if origin is typing.Literal:
+        allowed = typing.get_args(hint)
+        if value not in allowed:
+            raise ConfigError(f"{where} must be one of {list(allowed)}; got {value!r}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{where} must be a list; got {value!r}")
+        args = typing.get_args(hint)
+        n = len(args) if args and args[-1] is not Ellipsis else None
+        if n is not None and len(value) != n:
+            raise ConfigError(f"{where} must be a list of {n} numbers; got {value!r}")
+        return tuple(value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false; got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} must be an integer; got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where} must be a number; got {value!r}")
+        return float(value)
+    if hint is str and not isinstance(value, str):
+        raise ConfigError(f"{where} must be a string; got {value!r}")
+    return value
+
+
+def build_dataclass(cls: type, table: dict[str, Any], where: str) -> Any:
+    """``cls(**table)`` with unknown keys and wrong types reported by name."""
+    if not isinstance(table, dict):
+        raise ConfigError(f"[{where}] must be a table; got {table!r}")
+    hints = _field_types(cls)
+    unknown = sorted(set(table) - set(hints))
+    if unknown:
+        raise ConfigError(
+            f"unknown field {where}.{unknown[0]}; accepted fields: {', '.join(sorted(hints))}"
+        )
+    kwargs = {k: _coerce(v, hints[k], f"{where}.{k}") for k, v in table.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode's concrete, sampled configuration."""
+
+    scenario: str
+    expect: str
+    time_limit_s: float
+    camera_rate_hz: float
+    hold_duration_s: float
+    scene: SceneConfig
+    human: HumanBehaviour
+    depth_noise: DepthNoise
+    skeleton_noise: SkeletonNoise
+    perception: dict[str, Any]
+    controller: dict[str, Any]
+    faults: FaultConfig
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: its raw table plus where it came from."""
+
+    name: str
+    table: dict[str, Any] = field(repr=False)
+    source: str = "<builtin>"
+
+    @property
+    def description(self) -> str:
+        return str(self.table.get("description", ""))
+
+    @property
+    def mix(self) -> tuple[str, ...]:
+        return tuple(self.table.get("mix", ()))
+
+    def sample(self, rng: np.random.Generator) -> EpisodeSpec:
+        """Draw this episode's configuration from ``rng`` (a mix first picks its member)."""
+        if self.mix:
+            member = load_scenario(self.mix[int(rng.integers(len(self.mix)))])
+            spec = member.sample(rng)
+            return dataclasses.replace(spec, scenario=f"{self.name}/{member.name}")
+        table = copy.deepcopy(self.table)
+        for path, rule in sorted(table.pop("randomize", {}).items()):
+            _set_path(table, path, _draw(rule, rng, f"randomize.{path}"))
+        return _spec_from_table(self.name, table, self.source)
+
+
+def _draw(rule: Any, rng: np.random.Generator, where: str) -> Any:
+    if isinstance(rule, dict):
+        if set(rule) != {"choice"} or not isinstance(rule["choice"], list) or not rule["choice"]:
+            raise ConfigError(f"{where} must be [low, high] or {{choice = [...]}}; got {rule!r}")
+        return rule["choice"][int(rng.integers(len(rule["choice"])))]
+    if isinstance(rule, list) and len(rule) == 2:
+        lo, hi = (np.asarray(v, dtype=float) for v in rule)
+        if lo.shape != hi.shape or np.any(lo > hi):
+            raise ConfigError(f"{where}: low must not exceed high (same shape); got {rule!r}")
+        value = rng.uniform(lo, hi)
+        return value.tolist() if value.ndim else float(value)
+    raise ConfigError(f"{where} must be [low, high] or {{choice = [...]}}; got {rule!r}")
+
+
+def _set_path(table: dict[str, Any], path: str, value: Any) -> None:
+    parts = path.split(".")
+    node = table
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"randomize.{path}: {p} is not a table")
+    node[parts[-1]] = value
+
+
+def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSpec:
+    where = f"{source}"
+    unknown = sorted(set(table) - _TOP_KEYS)
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown field {unknown[0]!r}; accepted fields: {', '.join(sorted(_TOP_KEYS))}"
+        )
+    expect = table.get("expect", "handover")
+    if expect not in _EXPECT:
+        raise ConfigError(f"{where}: expect must be one of {list(_EXPECT)}; got {expect!r}")
+
+    def number(key: str, default: float, lo: float, hi: float) -> float:
+        v = table.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
+            raise ConfigError(f"{where}: {key} must be a number in [{lo}, {hi}]; got {v!r}")
+        return float(v)
+
+    scene_table = table.get("scene", {})
+    if not isinstance(scene_table, dict):
+        raise ConfigError(f"{where}: [scene] must be a table")
+    unknown = sorted(set(scene_table) - set(_SCENE_SECTIONS) - {"timestep_s"})
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown section scene.{unknown[0]}; accepted: "
+            f"{', '.join(sorted(_SCENE_SECTIONS))}, timestep_s"
+        )
+    scene_kwargs: dict[str, Any] = {
+        k: build_dataclass(cls, scene_table.get(k, {}), f"scene.{k}")
+        for k, cls in _SCENE_SECTIONS.items()
+    }
+    if "timestep_s" in scene_table:
+        scene_kwargs["timestep_s"] = _coerce(scene_table["timestep_s"], float, "scene.timestep_s")
+    try:
+        scene = SceneConfig(**scene_kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: scene: {exc}") from None
+    for section in ("perception", "controller"):
+        if not isinstance(table.get(section, {}), dict):
+            raise ConfigError(f"{where}: [{section}] must be a table")
+    try:
+        return EpisodeSpec(
+            scenario=name,
+            expect=expect,
+            time_limit_s=number("time_limit_s", 15.0, 1.0, 600.0),
+            camera_rate_hz=number("camera_rate_hz", 30.0, 5.0, 120.0),
+            hold_duration_s=number("hold_duration_s", 1.0, 0.1, 30.0),
+            scene=scene,
+            human=build_dataclass(HumanBehaviour, table.get("human", {}), "human"),
+            depth_noise=build_dataclass(DepthNoise, table.get("depth_noise", {}), "depth_noise"),
+            skeleton_noise=build_dataclass(
+                SkeletonNoise, table.get("skeleton_noise", {}), "skeleton_noise"
+            ),
+            perception=dict(table.get("perception", {})),
+            controller=dict(table.get("controller", {})),
+            faults=build_dataclass(FaultConfig, table.get("faults", {}), "faults"),
+        )
+    except ConfigError as exc:
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped in ``jarvis_mj/scenarios``."""
+    files = resources.files("jarvis_mj") / "scenarios"
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name, or a TOML file by path; validated now, not at run time."""
+    text: str
+    source: str
+    s = str(name_or_path)
+    if s.endswith(".toml") or "/" in s or Path(s).is_file():
+        path = Path(s)
+        if not path.is_file():
+            raise ConfigError(f"scenario file {s!r} does not exist")
+        text, source = path.read_text(), str(path)
+    else:
+        names = builtin_names()
+        if s not in names:
+            raise ConfigError(f"unknown scenario {s!r}; built-in scenarios: {', '.join(names)}")
+        text = (resources.files("jarvis_mj") / "scenarios" / f"{s}.toml").read_text()
+        source = f"<builtin {s}>"
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML: {exc}") from None
+    name = table.get("name")
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"{source}: missing field 'name' (a non-empty string)")
+    scenario = Scenario(name=name, table=table, source=source)
+    mix = table.get("mix", [])
+    if not isinstance(mix, list) or not all(isinstance(m, str) for m in mix):
+        raise ConfigError(f"{source}: mix must be a list of scenario names; got {mix!r}")
+    if mix:
+        for member in mix:
+            if member == name:
+                raise ConfigError(f"{source}: mix must not name the scenario itself")
+            load_scenario(member)
+    else:
+        rnd = table.get("randomize", {})
+        if not isinstance(rnd, dict):
+            raise ConfigError(f"{source}: [randomize] must be a table")
+        # Validate the defaults and both ends of every range now, so a bad file fails at once.
+        base = {k: v for k, v in table.items() if k != "randomize"}
+        _spec_from_table(name, copy.deepcopy(base), source)
+        for path, rule in rnd.items():
+            for pick in (0, -1):
+                probe = copy.deepcopy(base)
+                value = rule["choice"][pick] if isinstance(rule, dict) and "choice" in rule else None
+                if value is None:
+                    if not (isinstance(rule, list) and len(rule) == 2):
+                        _draw(rule, np.random.default_rng(0), f"randomize.{path}")
+                    value = rule[pick]
+                _set_path(probe, path, value)
+                _spec_from_table(name, probe, f"{source} (randomize.{path})")
+    return scenario
