@@ -178,7 +178,7 @@ def _draw(rule: Any, rng: np.random.Generator, where: str) -> Any:
         lo, hi = (np.asarray(v, dtype=float) for v in rule)
         if lo.shape != hi.shape or np.any(lo > hi):
             raise ConfigError(f"{where}: low must not exceed high (same shape); got {rule!r}")
-        value = rng.uniform(lo, hi)
+        value = np.asarray(rng.uniform(lo, hi))
         return value.tolist() if value.ndim else float(value)
     raise ConfigError(f"{where} must be [low, high] or {{choice = [...]}}; got {rule!r}")
 
@@ -300,13 +300,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         base = {k: v for k, v in table.items() if k != "randomize"}
         _spec_from_table(name, copy.deepcopy(base), source)
         for path, rule in rnd.items():
+            _draw(rule, np.random.default_rng(0), f"{source}: randomize.{path}")
             for pick in (0, -1):
                 probe = copy.deepcopy(base)
-                value = rule["choice"][pick] if isinstance(rule, dict) and "choice" in rule else None
-                if value is None:
-                    if not (isinstance(rule, list) and len(rule) == 2):
-                        _draw(rule, np.random.default_rng(0), f"randomize.{path}")
-                    value = rule[pick]
+                value = rule["choice"][pick] if isinstance(rule, dict) else rule[pick]
                 _set_path(probe, path, value)
                 _spec_from_table(name, probe, f"{source} (randomize.{path})")
     return scenario

@@ -1,0 +1,75 @@
+"""Jarvis perception: forearm obstacle and board grasp from a depth frame and a skeleton.
+
+Pure numpy/scipy; never imports mujoco or rerun, so it runs unchanged on a real sensor.
+See ``perception/README.md`` for the paper → code map.
+"""
+
+from perception.aoi import AoiCloud, aoi_box, crop_aoi, project_points
+from perception.errors import PerceptionError
+from perception.filters import PlaneFilter
+from perception.grasp import grasp_axes, grasp_frame, grasp_point, grasp_query_point
+from perception.perceiver import Perceiver, PerceptionConfig
+from perception.ransac import (
+    PlaneFit,
+    fit_plane_lstsq,
+    fit_plane_ransac,
+    fit_plane_trimmed,
+    principal_axes,
+)
+from perception.segment import largest_component, planar_extent
+from perception.skeleton import (
+    SkeletonFilter,
+    forearm_capsule,
+    hand_offered,
+    hand_sphere,
+    is_degenerate,
+)
+from perception.types import (
+    Box,
+    CameraIntrinsics,
+    Capsule,
+    DepthFrame,
+    GraspFrame,
+    PerceptionResult,
+    Plane,
+    Skeleton,
+    Sphere,
+    Status,
+)
+
+__all__ = [
+    "AoiCloud",
+    "Box",
+    "CameraIntrinsics",
+    "Capsule",
+    "DepthFrame",
+    "GraspFrame",
+    "Perceiver",
+    "PerceptionConfig",
+    "PerceptionError",
+    "PerceptionResult",
+    "Plane",
+    "PlaneFilter",
+    "PlaneFit",
+    "Skeleton",
+    "SkeletonFilter",
+    "Sphere",
+    "Status",
+    "aoi_box",
+    "crop_aoi",
+    "fit_plane_lstsq",
+    "fit_plane_ransac",
+    "fit_plane_trimmed",
+    "forearm_capsule",
+    "grasp_axes",
+    "grasp_frame",
+    "grasp_point",
+    "grasp_query_point",
+    "hand_offered",
+    "hand_sphere",
+    "is_degenerate",
+    "largest_component",
+    "planar_extent",
+    "principal_axes",
+    "project_points",
+]

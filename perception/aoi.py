@@ -1,0 +1,132 @@
+"""Area of interest and ROI crop/deprojection (paper §4.1).
+
+* :func:`aoi_box` – the paper's "0.2 m cube that centers on a target point extended from
+  the hand along the elbow-hand line", made exact: centre
+  ``hand + offset_m · unit(hand − elbow)``, side ``size_m``, axis-aligned in the world frame.
+* :func:`crop_aoi` – departure in *how*, not *what*: instead of building the full-frame
+  point cloud and cropping it (the PCL/Open3D way), the 8 AoI corners are projected into
+  the image, the pixel window they span is clipped to the image and only that window is
+  deprojected. Pixels without a return (0, NaN, inf, negative or outside the depth range)
+  and pixels of the robot's own body (``self_mask``) are dropped, then points outside the
+  cube. The window's pixel indices are kept so segmentation can use image-grid
+  connectivity. The result is identical to crop-after-deprojection; the cost is the
+  window's, not the frame's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.types import Box, DepthFrame
+
+__all__ = ["AoiCloud", "aoi_box", "camera_from_world", "crop_aoi", "project_points"]
+
+_MIN_Z_M = 1e-6  # a corner at or behind this z [m] in the optical frame is "behind"
+
+
+def aoi_box(elbow: np.ndarray, hand: np.ndarray, size_m: float, offset_m: float) -> Box:
+    """AoI cube of side ``size_m`` [m] centred ``offset_m`` [m] beyond ``hand`` along
+    elbow→hand. ``elbow`` and ``hand`` (3,) [m] must not coincide."""
+    v = np.asarray(hand, float) - np.asarray(elbow, float)
+    u = v / np.linalg.norm(v)
+    return Box(center=np.asarray(hand, float) + offset_m * u, half_size=np.full(3, size_m / 2))
+
+
+def camera_from_world(world_from_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of a rigid (4, 4) transform as (R (3, 3), t (3,)): ``p_c = R p_w + t``."""
+    rot = world_from_camera[:3, :3].T
+    return rot, -rot @ world_from_camera[:3, 3]
+
+
+def project_points(frame: DepthFrame, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Project (N, 3) world points [m]; returns (uv (N, 2) [px], z (N,) [m] optical depth)."""
+    rot, t = camera_from_world(frame.world_from_camera)
+    pc = points_world @ rot.T + t
+    k = frame.intrinsics
+    z = pc[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = np.stack([k.fx * pc[:, 0] / z + k.cx, k.fy * pc[:, 1] / z + k.cy], axis=1)
+    return uv, z
+
+
+@dataclass(frozen=True, eq=False)
+class AoiCloud:
+    """Valid world points inside the AoI with their pixel coordinates.
+
+    Attributes:
+        points: (N, 3) world points [m].
+        rows, cols: (N,) int pixel indices *within the window* (row-major order).
+        window: (row0, row1, col0, col1) image slice the window covers [px].
+    """
+
+    points: np.ndarray
+    rows: np.ndarray
+    cols: np.ndarray
+    window: tuple[int, int, int, int]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the window [px]."""
+        r0, r1, c0, c1 = self.window
+        return r1 - r0, c1 - c0
+
+
+def crop_aoi(
+    frame: DepthFrame,
+    box: Box,
+    depth_min_m: float,
+    depth_max_m: float,
+    self_mask: np.ndarray | None = None,
+) -> AoiCloud | None:
+    """Deproject only the pixel window the AoI ``box`` projects to.
+
+    Args:
+        frame: depth frame (z-depth [m]).
+        box: AoI box, world frame.
+        depth_min_m, depth_max_m: accepted z-depth range [m]; anything else is no return.
+        self_mask: optional (H, W) bool, True on the robot's own pixels (ignored).
+
+    Returns:
+        The AoI cloud (possibly with zero points), or None when any AoI corner is behind
+        the camera or the window misses the image (AOI_OUT_OF_VIEW).
+    """
+    uv, z = project_points(frame, box.corners())
+    if not np.all(z > _MIN_Z_M) or not np.all(np.isfinite(uv)):
+        return None
+    k = frame.intrinsics
+    # Pixel (r, c) covers [c - 0.5, c + 0.5): round the corner span outward.
+    c0 = max(int(np.floor(uv[:, 0].min() + 0.5)), 0)
+    c1 = min(int(np.floor(uv[:, 0].max() + 0.5)) + 1, k.width)
+    r0 = max(int(np.floor(uv[:, 1].min() + 0.5)), 0)
+    r1 = min(int(np.floor(uv[:, 1].max() + 0.5)) + 1, k.height)
+    if c0 >= c1 or r0 >= r1:
+        return None
+    window = (r0, r1, c0, c1)
+    sub = frame.depth_m[r0:r1, c0:c1]
+    # Only depths the cube can have pass (this drops the background before any
+    # arithmetic). NaN fails both comparisons, inf the upper one, 0 and negatives the lower.
+    z_lo = max(depth_min_m, float(z.min()))
+    z_hi = min(depth_max_m, float(z.max()))
+    valid = (sub >= z_lo) & (sub <= z_hi)
+    if self_mask is not None:
+        valid &= ~self_mask[r0:r1, c0:c1]
+    rows, cols = np.nonzero(valid)
+    zz = sub[rows, cols].astype(np.float64)
+    xs = (cols + (c0 - k.cx)) * (zz / k.fx)
+    ys = (rows + (r0 - k.cy)) * (zz / k.fy)
+    wfc = frame.world_from_camera
+    lo = box.center - box.half_size
+    hi = box.center + box.half_size
+    # p_w = R p_c + t one axis at a time: no (N, 3) camera-frame array, and the cube test
+    # runs on the coordinate columns before the (N, 3) result is assembled.
+    world = []
+    inside = None
+    for i in range(3):
+        w = wfc[i, 0] * xs + wfc[i, 1] * ys + wfc[i, 2] * zz + wfc[i, 3]
+        m = (w >= lo[i]) & (w <= hi[i])
+        inside = m if inside is None else inside & m
+        world.append(w)
+    pts = np.column_stack([w[inside] for w in world]) if zz.size else np.zeros((0, 3))
+    return AoiCloud(points=pts, rows=rows[inside], cols=cols[inside], window=window)

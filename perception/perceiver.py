@@ -1,0 +1,314 @@
+"""The perception pipeline: :class:`PerceptionConfig` and :class:`Perceiver` (paper §3–4.3).
+
+One :meth:`Perceiver.update` per depth frame:
+
+1. skeleton filter (:class:`~perception.skeleton.SkeletonFilter`) → ``NO_SKELETON``;
+2. forearm length check → ``DEGENERATE_SKELETON``; forearm capsule and hand sphere
+   (published for every later status: the planner must avoid the arm whatever the cue);
+3. AoI box; the "mine!" cue → ``HAND_NOT_OFFERED``;
+4. ROI crop/deprojection → ``AOI_OUT_OF_VIEW`` / ``EMPTY_AOI``;
+5. RANSAC plane → ``NO_PLANE``; largest connected component of the inliers →
+   ``NO_PLANE`` (no coherent surface) or ``TARGET_TOO_SMALL``; least-squares refit on
+   the component, optional plane filter;
+6. grasp frame → ``OK``.
+
+Bad data never raises; only malformed inputs (shapes, dtypes, types) do.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from perception.aoi import aoi_box, crop_aoi
+from perception.errors import PerceptionError
+from perception.filters import PlaneFilter
+from perception.grasp import grasp_frame
+from perception.ransac import fit_plane_ransac, fit_plane_trimmed
+from perception.segment import largest_component, planar_extent
+from perception.skeleton import (
+    SkeletonFilter,
+    forearm_capsule,
+    hand_offered,
+    hand_sphere,
+    is_degenerate,
+)
+from perception.types import (
+    Capsule,
+    DepthFrame,
+    PerceptionResult,
+    Plane,
+    Skeleton,
+    Sphere,
+    Status,
+    as_vector,
+)
+
+__all__ = ["Perceiver", "PerceptionConfig"]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PerceptionConfig:
+    """Perception parameters; units in the field names. Vary with ``dataclasses.replace``."""
+
+    robot_reference: tuple[float, float, float]
+    """World point the "offered" cue measures distances to (e.g. the robot base) [m]."""
+    forearm_radius_m: float = 0.05
+    min_forearm_length_m: float = 0.05
+    """Shorter elbow→hand segments are DEGENERATE_SKELETON [m]."""
+    hand_sphere: bool = True
+    hand_sphere_radius_m: float = 0.06
+    hand_sphere_offset_m: float = 0.02
+    """Hand-sphere centre beyond the hand along elbow→hand [m]."""
+    aoi_size_m: float = 0.2
+    aoi_offset_m: float = 0.07
+    """AoI centre beyond the hand along elbow→hand [m]."""
+    depth_min_m: float = 0.2
+    depth_max_m: float = 6.0
+    ransac_threshold_m: float = 0.005
+    ransac_max_iterations: int = 200
+    ransac_confidence: float = 0.99
+    ransac_batch_size: int = 32
+    ransac_score_points: int = 512
+    """Hypotheses are scored on an evenly strided subset of at most this many points."""
+    min_plane_inliers: int = 30
+    """Fewer plane inliers (or a largest connected component smaller than this) is NO_PLANE."""
+    min_target_points: int = 50
+    """A board component with fewer points is TARGET_TOO_SMALL."""
+    min_target_extent_m: float = 0.03
+    """A board component smaller than this in its largest in-plane extent is TARGET_TOO_SMALL."""
+    extension_factor: float = 1.5
+    grasp_reach_margin_m: float = 0.01
+    """The grasp query reaches at least this far beyond the board along grasp z [m]."""
+    grasp_edge_band_m: float = 0.003
+    """Edge points within this of the nearest one are averaged into the grasp point [m]."""
+    skeleton_filter: bool = True
+    max_joint_jump_m: float = 0.15
+    """Per-update joint displacement above which a skeleton is an outlier [m]."""
+    skeleton_max_burst_frames: int = 3
+    """Outlier bursts up to this long are rejected; a jump persisting longer is re-acquired."""
+    skeleton_smoothing: float = 0.6
+    """EMA weight of a new accepted skeleton sample, (0, 1]; 1 = no smoothing."""
+    skeleton_hold_s: float = 0.5
+    plane_filter: bool = True
+    plane_smoothing: float = 0.5
+    """EMA weight of a new plane, (0, 1]; 1 = no smoothing."""
+    plane_reset_angle_deg: float = 10.0
+    plane_reset_offset_m: float = 0.02
+    seed: int = 0
+    """Seed of the RANSAC generator when the Perceiver is not given one."""
+
+    def __post_init__(self) -> None:
+        ref = as_vector("robot_reference", self.robot_reference)
+        if not np.all(np.isfinite(ref)):
+            raise PerceptionError(f"robot_reference must be finite [m]; got {ref}")
+        object.__setattr__(self, "robot_reference", tuple(float(v) for v in ref))
+
+        def check(name: str, ok: Callable[[float], bool], accepted: str) -> None:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not ok(value):
+                raise PerceptionError(f"{name} must be {accepted}; got {value!r}")
+
+        positive = ("> 0", lambda v: np.isfinite(v) and v > 0)
+        non_negative = (">= 0", lambda v: np.isfinite(v) and v >= 0)
+        unit_open = ("in (0, 1]", lambda v: 0 < v <= 1)
+        for name in (
+            "forearm_radius_m",
+            "min_forearm_length_m",
+            "hand_sphere_radius_m",
+            "aoi_size_m",
+            "depth_min_m",
+            "ransac_threshold_m",
+            "skeleton_hold_s",
+            "max_joint_jump_m",
+            "plane_reset_angle_deg",
+            "plane_reset_offset_m",
+            "grasp_reach_margin_m",
+        ):
+            check(name, positive[1], f"a finite number {positive[0]}")
+        for name in (
+            "hand_sphere_offset_m",
+            "aoi_offset_m",
+            "min_target_extent_m",
+            "grasp_edge_band_m",
+        ):
+            check(name, non_negative[1], f"a finite number {non_negative[0]}")
+        for name in ("skeleton_smoothing", "plane_smoothing"):
+            check(name, unit_open[1], unit_open[0])
+        check("depth_max_m", lambda v: v > self.depth_min_m, "> depth_min_m")
+        check("ransac_confidence", lambda v: 0 < v < 1, "in (0, 1)")
+        check("extension_factor", lambda v: np.isfinite(v) and v >= 1, "a finite number >= 1")
+        for name, low in (
+            ("ransac_max_iterations", 1),
+            ("ransac_batch_size", 1),
+            ("ransac_score_points", 3),
+            ("min_plane_inliers", 3),
+            ("min_target_points", 3),
+            ("skeleton_max_burst_frames", 0),
+            ("seed", 0),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+                raise PerceptionError(f"{name} must be an integer >= {low}; got {value!r}")
+        for name in ("hand_sphere", "skeleton_filter", "plane_filter"):
+            if not isinstance(getattr(self, name), bool):
+                raise PerceptionError(f"{name} must be a bool; got {getattr(self, name)!r}")
+
+
+class Perceiver:
+    """Stateful perception pipeline (skeleton and plane filters carry across frames).
+
+    Args:
+        config: parameters.
+        rng: generator for RANSAC; default ``np.random.default_rng(config.seed)``.
+    """
+
+    def __init__(self, config: PerceptionConfig, rng: np.random.Generator | None = None) -> None:
+        if not isinstance(config, PerceptionConfig):
+            raise PerceptionError(f"config must be a PerceptionConfig; got {type(config).__name__}")
+        self.config = config
+        self._own_rng = rng is None
+        self.rng = np.random.default_rng(config.seed) if rng is None else rng
+        self._reference = np.array(config.robot_reference)
+        self._skeleton_filter = SkeletonFilter(
+            max_jump_m=config.max_joint_jump_m,
+            hold_s=config.skeleton_hold_s,
+            smoothing=config.skeleton_smoothing,
+            max_burst_frames=config.skeleton_max_burst_frames,
+        )
+        self._plane_filter = PlaneFilter(
+            smoothing=config.plane_smoothing,
+            reset_angle_deg=config.plane_reset_angle_deg,
+            reset_offset_m=config.plane_reset_offset_m,
+        )
+
+    def reset(self) -> None:
+        """Clear the skeleton and plane filters (and reseed the generator if owned)."""
+        self._skeleton_filter.reset()
+        self._plane_filter.reset()
+        if self._own_rng:
+            self.rng = np.random.default_rng(self.config.seed)
+
+    def update(
+        self, frame: DepthFrame, skeleton: Skeleton, self_mask: np.ndarray | None = None
+    ) -> PerceptionResult:
+        """Run the pipeline on one frame.
+
+        Args:
+            frame: the depth frame.
+            skeleton: raw tracker output for the same instant (world frame).
+            self_mask: optional (H, W) bool, True on pixels of the robot's own body.
+
+        Returns:
+            The result; ``result.status`` says how far the pipeline got.
+
+        Raises:
+            PerceptionError (a ValueError): malformed arguments only.
+        """
+        t_start = time.perf_counter()
+        if not isinstance(frame, DepthFrame):
+            raise PerceptionError(f"frame must be a DepthFrame; got {type(frame).__name__}")
+        if not isinstance(skeleton, Skeleton):
+            raise PerceptionError(f"skeleton must be a Skeleton; got {type(skeleton).__name__}")
+        if self_mask is not None:
+            shape = frame.depth_m.shape
+            if not (
+                isinstance(self_mask, np.ndarray)
+                and self_mask.dtype == np.bool_
+                and self_mask.shape == shape
+            ):
+                got = getattr(self_mask, "shape", None), getattr(self_mask, "dtype", None)
+                raise PerceptionError(
+                    f"self_mask must be a {shape} bool array matching depth_m; got {got}"
+                )
+        cfg = self.config
+        timings: dict[str, float] = {}
+        clock = [t_start]
+
+        def lap(stage: str) -> None:
+            now = time.perf_counter()
+            timings[stage] = (now - clock[0]) * 1e3
+            clock[0] = now
+
+        def done(status: Status, **fields: object) -> PerceptionResult:
+            timings["total"] = (time.perf_counter() - t_start) * 1e3
+            return PerceptionResult(status=status, timings_ms=timings, **fields)  # type: ignore[arg-type]
+
+        # 1. skeleton
+        if cfg.skeleton_filter:
+            skel, rejected = self._skeleton_filter.update(skeleton)
+        else:
+            skel, rejected = (skeleton, False) if skeleton.tracked else (None, True)
+        lap("skeleton")
+        if skel is None:
+            return done(Status.NO_SKELETON, skeleton_rejected=rejected)
+        elbow, hand = skel.elbow, skel.hand
+        common: dict[str, object] = {"skeleton": skel, "skeleton_rejected": rejected}
+        forearm: Capsule = forearm_capsule(elbow, hand, cfg.forearm_radius_m)
+        common["forearm"] = forearm
+        if is_degenerate(elbow, hand, cfg.min_forearm_length_m):
+            return done(Status.DEGENERATE_SKELETON, **common)
+        sphere: Sphere | None = None
+        if cfg.hand_sphere:
+            sphere = hand_sphere(elbow, hand, cfg.hand_sphere_radius_m, cfg.hand_sphere_offset_m)
+        common["hand_sphere"] = sphere
+        box = aoi_box(elbow, hand, cfg.aoi_size_m, cfg.aoi_offset_m)
+        common["aoi"] = box
+        if not hand_offered(elbow, hand, self._reference):
+            return done(Status.HAND_NOT_OFFERED, **common)
+
+        # 2. ROI crop
+        cloud = crop_aoi(frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask)
+        lap("crop")
+        if cloud is None:
+            return done(Status.AOI_OUT_OF_VIEW, **common)
+        common["aoi_points"] = cloud.points
+        if cloud.points.shape[0] < 3:
+            return done(Status.EMPTY_AOI, **common)
+
+        # 3. plane and board
+        fit = fit_plane_ransac(
+            cloud.points,
+            cfg.ransac_threshold_m,
+            cfg.ransac_max_iterations,
+            cfg.ransac_confidence,
+            self.rng,
+            cfg.ransac_batch_size,
+            cfg.ransac_score_points,
+        )
+        lap("ransac")
+        if fit is None or np.count_nonzero(fit.inliers) < cfg.min_plane_inliers:
+            return done(Status.NO_PLANE, **common)
+        board = largest_component(cloud.rows, cloud.cols, cloud.shape, fit.inliers)
+        target = cloud.points[board]
+        if target.shape[0] < cfg.min_plane_inliers:
+            lap("segment")
+            return done(Status.NO_PLANE, **common)
+        normal, offset, in_plane = fit_plane_trimmed(target)
+        common["target_points"] = target
+        extent = planar_extent(target, in_plane)
+        lap("segment")
+        measured = Plane(normal=normal, offset=offset, inlier_count=target.shape[0])
+        if target.shape[0] < cfg.min_target_points or extent < cfg.min_target_extent_m:
+            return done(Status.TARGET_TOO_SMALL, plane=measured, **common)
+        centroid = target.mean(axis=0)
+        plane = self._plane_filter.update(measured, centroid) if cfg.plane_filter else measured
+        common["plane"] = plane
+
+        # 4. grasp
+        grasp = grasp_frame(
+            plane,
+            target,
+            elbow,
+            hand,
+            frame.world_from_camera,
+            frame.intrinsics,
+            cfg.extension_factor,
+            cfg.grasp_reach_margin_m,
+            cfg.grasp_edge_band_m,
+        )
+        lap("grasp")
+        return done(Status.OK, grasp=grasp, **common)

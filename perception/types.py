@@ -1,0 +1,317 @@
+"""Value types of the perception package: small frozen dataclasses and :class:`Status`.
+
+Array fields are converted to read-only ``float64`` copies in ``__post_init__``
+(except :attr:`DepthFrame.depth_m`, which is validated but neither copied nor
+converted, to keep the per-frame cost low). Shapes and dtypes are checked; a
+mismatch raises :class:`~perception.errors.PerceptionError` (a ``ValueError``)
+naming the argument, the expected shape/dtype and what was given.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.errors import PerceptionError
+
+__all__ = [
+    "Box",
+    "CameraIntrinsics",
+    "Capsule",
+    "DepthFrame",
+    "GraspFrame",
+    "PerceptionResult",
+    "Plane",
+    "Skeleton",
+    "Sphere",
+    "Status",
+]
+
+
+def _describe(value: object) -> str:
+    if isinstance(value, np.ndarray):
+        return f"{value.shape} {value.dtype}"
+    return type(value).__name__
+
+
+def as_vector(name: str, value: object, length: int = 3) -> np.ndarray:
+    """Return ``value`` as a read-only float64 ``(length,)`` copy or raise naming ``name``."""
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise PerceptionError(
+            f"{name} must be a ({length},) array of floats; got {_describe(value)}"
+        ) from exc
+    if arr.shape != (length,):
+        raise PerceptionError(f"{name} must be a ({length},) array of floats; got {arr.shape}")
+    arr.flags.writeable = False
+    return arr
+
+
+def as_points(name: str, value: object) -> np.ndarray:
+    """Return ``value`` as a read-only float64 ``(N, 3)`` copy or raise naming ``name``."""
+    arr = np.array(value, dtype=np.float64)
+    if arr.size == 0:
+        arr = arr.reshape(0, 3)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise PerceptionError(f"{name} must be an (N, 3) array of floats; got {arr.shape}")
+    arr.flags.writeable = False
+    return arr
+
+
+class Status(enum.Enum):
+    """Outcome of one :meth:`Perceiver.update`; only ``OK`` carries a grasp."""
+
+    OK = "ok"
+    NO_SKELETON = "no_skeleton"  # skeleton not tracked (NaN) and hold-over expired
+    DEGENERATE_SKELETON = "degenerate_skeleton"  # elbow ≈ hand: no forearm direction
+    HAND_NOT_OFFERED = "hand_not_offered"  # "mine!": hand not closer to robot than elbow
+    AOI_OUT_OF_VIEW = "aoi_out_of_view"  # AoI behind the camera or outside the image
+    EMPTY_AOI = "empty_aoi"  # no valid depth return inside the AoI
+    NO_PLANE = "no_plane"  # no coherent plane among the AoI points
+    TARGET_TOO_SMALL = "target_too_small"  # plane found but too small to be the board
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics of the depth camera [px]; OpenCV optical frame (x right, y down)."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    def __post_init__(self) -> None:
+        for name in ("fx", "fy"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise PerceptionError(f"{name} must be a finite focal length > 0 [px]; got {v}")
+        for name in ("cx", "cy"):
+            if not np.isfinite(getattr(self, name)):
+                raise PerceptionError(f"{name} must be finite [px]; got {getattr(self, name)}")
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if int(v) != v or v <= 0:
+                raise PerceptionError(f"{name} must be a positive integer [px]; got {v}")
+            object.__setattr__(self, name, int(v))
+
+
+@dataclass(frozen=True, eq=False)
+class DepthFrame:
+    """One depth image.
+
+    Attributes:
+        depth_m: (height, width) float32 z-depth [m]; 0, NaN, inf or negative = no return.
+            Not copied: do not mutate it while a result that came from it is in use.
+        intrinsics: the camera's pinhole intrinsics.
+        world_from_camera: (4, 4) float64 rigid transform of the optical frame (x right,
+            y down, z forward) into the world frame.
+        stamp_s: capture time [s].
+    """
+
+    depth_m: np.ndarray
+    intrinsics: CameraIntrinsics
+    world_from_camera: np.ndarray
+    stamp_s: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.intrinsics, CameraIntrinsics):
+            raise PerceptionError(
+                f"intrinsics must be a CameraIntrinsics; got {type(self.intrinsics).__name__}"
+            )
+        h, w = self.intrinsics.height, self.intrinsics.width
+        d = self.depth_m
+        if not (isinstance(d, np.ndarray) and d.dtype == np.float32 and d.shape == (h, w)):
+            raise PerceptionError(
+                f"depth_m must be a ({h}, {w}) float32 array matching intrinsics "
+                f"(height, width); got {_describe(d)}"
+            )
+        t = self.world_from_camera
+        if not (isinstance(t, np.ndarray) and t.dtype == np.float64 and t.shape == (4, 4)):
+            raise PerceptionError(
+                f"world_from_camera must be a (4, 4) float64 array; got {_describe(t)}"
+            )
+        if not np.all(np.isfinite(t)):
+            raise PerceptionError("world_from_camera must be finite; got NaN or inf entries")
+        rot = t[:3, :3]
+        if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+            raise PerceptionError(
+                "world_from_camera[:3, :3] must be a rotation (orthonormal, det +1)"
+            )
+        if not np.allclose(t[3], [0.0, 0.0, 0.0, 1.0]):
+            raise PerceptionError(f"world_from_camera last row must be [0, 0, 0, 1]; got {t[3]}")
+        object.__setattr__(self, "stamp_s", float(self.stamp_s))
+
+
+@dataclass(frozen=True, eq=False)
+class Skeleton:
+    """Tracked elbow and hand of the human's offering arm, world frame [m]; NaN = not tracked.
+
+    Attributes:
+        elbow: (3,) elbow position [m].
+        hand: (3,) hand (palm) position [m].
+        stamp_s: tracking time [s].
+    """
+
+    elbow: np.ndarray
+    hand: np.ndarray
+    stamp_s: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "elbow", as_vector("elbow", self.elbow))
+        object.__setattr__(self, "hand", as_vector("hand", self.hand))
+        object.__setattr__(self, "stamp_s", float(self.stamp_s))
+
+    @property
+    def tracked(self) -> bool:
+        """True when both joints are finite."""
+        return bool(np.all(np.isfinite(self.elbow)) and np.all(np.isfinite(self.hand)))
+
+
+@dataclass(frozen=True, eq=False)
+class Capsule:
+    """Forearm obstacle: the segment p0 (elbow) → p1 (hand) swept by a sphere [m]."""
+
+    p0: np.ndarray
+    p1: np.ndarray
+    radius_m: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "p0", as_vector("p0", self.p0))
+        object.__setattr__(self, "p1", as_vector("p1", self.p1))
+
+
+@dataclass(frozen=True, eq=False)
+class Sphere:
+    """Hand obstacle: a sphere of ``radius_m`` about ``center`` (3,) [m]."""
+
+    center: np.ndarray
+    radius_m: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", as_vector("center", self.center))
+
+
+@dataclass(frozen=True, eq=False)
+class Box:
+    """World-axis-aligned box: ``center`` (3,) [m] and ``half_size`` (3,) [m] per axis."""
+
+    center: np.ndarray
+    half_size: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", as_vector("center", self.center))
+        object.__setattr__(self, "half_size", as_vector("half_size", self.half_size))
+
+    def corners(self) -> np.ndarray:
+        """The 8 corners, (8, 3) [m]."""
+        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+        return self.center + signs * self.half_size
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """(N,) bool: which of ``points`` (N, 3) [m] lie inside (boundary included)."""
+        return np.all(np.abs(points - self.center) <= self.half_size, axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class Plane:
+    """Plane ``normal · p + offset = 0``; ``normal`` (3,) unit, ``offset`` [m].
+
+    ``inlier_count`` is the number of target (board) points that support it.
+    """
+
+    normal: np.ndarray
+    offset: float
+    inlier_count: int
+
+    def __post_init__(self) -> None:
+        n = np.array(self.normal, dtype=np.float64)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
+            raise PerceptionError(f"normal must be a finite non-zero (3,) vector; got {n}")
+        object.__setattr__(self, "normal", as_vector("normal", n / np.linalg.norm(n)))
+        object.__setattr__(self, "offset", float(self.offset))
+        object.__setattr__(self, "inlier_count", int(self.inlier_count))
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance [m] of ``points`` (N, 3) (or (3,)) to the plane."""
+        return np.asarray(points) @ self.normal + self.offset
+
+    def project(self, point: np.ndarray) -> np.ndarray:
+        """Orthogonal projection of ``point`` (3,) [m] onto the plane."""
+        p = np.asarray(point, dtype=np.float64)
+        return p - (p @ self.normal + self.offset) * self.normal
+
+
+@dataclass(frozen=True, eq=False)
+class GraspFrame:
+    """Grasp pose: ``position`` (3,) [m]; ``rotation`` (3, 3) with columns x, y, z in world.
+
+    x is the closing direction (board normal), z the approach axis (elbow → hand in the
+    board plane), y = z × x; the rotation is orthonormal and right-handed.
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", as_vector("position", self.position))
+        r = np.array(self.rotation, dtype=np.float64)
+        if r.shape != (3, 3):
+            raise PerceptionError(f"rotation must be a (3, 3) array; got {r.shape}")
+        r.flags.writeable = False
+        object.__setattr__(self, "rotation", r)
+
+    @property
+    def world_from_grasp(self) -> np.ndarray:
+        """(4, 4) homogeneous transform of the grasp frame into the world."""
+        t = np.eye(4)
+        t[:3, :3] = self.rotation
+        t[:3, 3] = self.position
+        return t
+
+
+def _empty_points() -> np.ndarray:
+    arr = np.zeros((0, 3))
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class PerceptionResult:
+    """Everything one :meth:`Perceiver.update` produced.
+
+    Attributes:
+        status: why the pipeline stopped (``OK`` when a grasp was found).
+        forearm: forearm capsule; set for every status once a skeleton is available.
+        hand_sphere: hand sphere (None when disabled or the forearm is degenerate).
+        aoi: area of interest box; set once the skeleton is valid and non-degenerate.
+        plane: fitted (and, if enabled, filtered) board plane.
+        aoi_points: (N, 3) [m] valid world points inside the AoI.
+        target_points: (M, 3) [m] the board: largest connected component of plane inliers.
+        grasp: grasp frame (only with ``Status.OK``).
+        skeleton: the filtered skeleton actually used (None with ``NO_SKELETON``).
+        skeleton_rejected: this frame's raw skeleton was not accepted (outlier jump or
+            dropout); ``skeleton`` then holds the held-over one, or None once expired.
+        timings_ms: per-stage wall time [ms] plus ``"total"``.
+    """
+
+    status: Status
+    forearm: Capsule | None = None
+    hand_sphere: Sphere | None = None
+    aoi: Box | None = None
+    plane: Plane | None = None
+    aoi_points: np.ndarray = field(default_factory=_empty_points)
+    target_points: np.ndarray = field(default_factory=_empty_points)
+    grasp: GraspFrame | None = None
+    skeleton: Skeleton | None = None
+    skeleton_rejected: bool = False
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when ``status`` is ``Status.OK`` (a grasp is available)."""
+        return self.status is Status.OK

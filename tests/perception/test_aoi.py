@@ -1,0 +1,68 @@
+"""AoI box and the ROI crop/deprojection."""
+
+from __future__ import annotations
+
+import numpy as np
+from synth import make_scene, pixel_rays
+
+from perception import Box, DepthFrame, aoi_box, crop_aoi
+
+
+def test_aoi_box_centre() -> None:
+    box = aoi_box(np.zeros(3), np.array([0.0, 0.0, 0.3]), 0.2, 0.07)
+    np.testing.assert_allclose(box.center, [0, 0, 0.37])
+    np.testing.assert_allclose(box.half_size, [0.1] * 3)
+
+
+def _full_frame_crop(frame: DepthFrame, box: Box, lo: float, hi: float) -> np.ndarray:
+    z = frame.depth_m.astype(np.float64)
+    z = np.where(np.isfinite(z), z, 0.0)
+    pts_c = pixel_rays(frame.intrinsics) * z[..., None]
+    pts = pts_c.reshape(-1, 3) @ frame.world_from_camera[:3, :3].T + frame.world_from_camera[:3, 3]
+    ok = ((z >= lo) & (z <= hi)).reshape(-1)
+    pts = pts[ok]
+    return pts[box.contains(pts)]
+
+
+def test_window_crop_equals_full_frame_crop() -> None:
+    sc = make_scene(3, dropout=0.1)
+    depth = sc.frame.depth_m.copy()
+    depth[::7, ::5] = np.nan
+    depth[::11, ::3] = np.inf
+    depth[::13, ::2] = -1.0
+    frame = DepthFrame(depth, sc.frame.intrinsics, sc.frame.world_from_camera, 0.0)
+    box = aoi_box(sc.skeleton.elbow, sc.skeleton.hand, 0.2, 0.07)
+    cloud = crop_aoi(frame, box, 0.2, 6.0)
+    assert cloud is not None and cloud.points.shape[0] > 500
+    ref = _full_frame_crop(frame, box, 0.2, 6.0)
+    a = cloud.points[np.lexsort(cloud.points.T)]
+    b = ref[np.lexsort(ref.T)]
+    np.testing.assert_allclose(a, b, atol=1e-9)
+    r0, r1, c0, c1 = cloud.window
+    assert (r1 - r0) * (c1 - c0) < 0.1 * 480 * 640  # only a small window is deprojected
+    np.testing.assert_allclose(
+        depth[cloud.rows + r0, cloud.cols + c0],
+        (cloud.points - frame.world_from_camera[:3, 3]) @ frame.world_from_camera[:3, 2],
+        atol=1e-5,
+    )
+
+
+def test_self_mask_removes_pixels() -> None:
+    sc = make_scene(1)
+    box = aoi_box(sc.skeleton.elbow, sc.skeleton.hand, 0.2, 0.07)
+    full = crop_aoi(sc.frame, box, 0.2, 6.0)
+    mask = np.zeros((480, 640), bool)
+    r0, r1, c0, c1 = full.window
+    mask[r0 : (r0 + r1) // 2, c0:c1] = True
+    half = crop_aoi(sc.frame, box, 0.2, 6.0, mask)
+    assert 0 < half.points.shape[0] < full.points.shape[0]
+    assert not np.any(mask[half.rows + r0, half.cols + c0])
+
+
+def test_out_of_view_and_behind() -> None:
+    sc = make_scene(0)
+    wfc = sc.frame.world_from_camera
+    behind = wfc[:3, 3] - 1.0 * wfc[:3, 2]
+    assert crop_aoi(sc.frame, Box(center=behind, half_size=[0.1] * 3), 0.2, 6.0) is None
+    aside = wfc[:3, 3] + 1.5 * wfc[:3, 2] + 5.0 * wfc[:3, 0]
+    assert crop_aoi(sc.frame, Box(center=aside, half_size=[0.1] * 3), 0.2, 6.0) is None
