@@ -75,7 +75,13 @@ def perception_config(spec: EpisodeSpec) -> PerceptionConfig:
 
 
 def controller_config(spec: EpisodeSpec) -> ControllerConfig:
-    return _config(ControllerConfig, spec.controller, "controller")
+    """The controller config: the scenario's overrides; it runs at the camera rate."""
+    # The gripper hides the board's far edge from the camera once it is inside the AoI, so the
+    # grasp target latches at the pre-grasp standoff (measured: latching later, on a partly
+    # occluded board, moved the grasp point toward the person's hand and stalled the grasp).
+    defaults = {"control_rate_hz": spec.camera_rate_hz, "latch_distance_m": 0.13}
+    overrides = {**defaults, **spec.controller}
+    return _config(ControllerConfig, overrides, "controller")
 
 
 @dataclass

@@ -232,7 +232,7 @@ class HumanScript:
         self.dq_tremor = self._joint_offset(scratch, np.array([0.0, 0.0, 1.0]))
         self.phase = HumanPhase.REACHING
         self._segment_start_s = b.start_delay_s
-        self._from = self.q_retract
+        self._from = self.q_withhold
         self._to = self.q_withhold if b.withhold else self.q_offer
         self._duration = b.reach_duration_s
         self._withdrawn = False
@@ -258,8 +258,8 @@ class HumanScript:
 
     @property
     def initial_q(self) -> np.ndarray:
-        """Arm joint angles at t = 0 (retracted, the board in hand)."""
-        return self.q_retract
+        """Arm joint angles at t = 0: the board held at the chest, elbow forward (not offered)."""
+        return self.q_withhold
 
     def release(self) -> None:
         """The release rule fired: the person lets go (the caller switches off the weld)."""

@@ -136,6 +136,8 @@ class Recorder:
         depth_stride: keep every ``depth_stride``-th pixel in rows and columns; a 640 x 480
             float image is 1.2 MB a frame, and stored as uint16 millimetres at stride 2 it is
             150 kB.
+        pose_batch: body poses are sent in batches of this many cycles (the live viewer lags
+            by up to that many frames).
 
     With neither a file nor a viewer the data stays in the stream's memory buffer
     (:attr:`recording`), which is what tests of this class use.
@@ -149,13 +151,17 @@ class Recorder:
         *,
         depth_every: int = 3,
         depth_stride: int = 2,
+        pose_batch: int = 15,
     ) -> None:
         if not (isinstance(depth_every, int) and depth_every >= 0):
             raise ValueError(f"depth_every must be an integer >= 0; got {depth_every!r}")
         if not (isinstance(depth_stride, int) and depth_stride >= 1):
             raise ValueError(f"depth_stride must be an integer >= 1; got {depth_stride!r}")
         self.rrd_path = Path(rrd_path) if rrd_path is not None else None
+        if not (isinstance(pose_batch, int) and pose_batch >= 1):
+            raise ValueError(f"pose_batch must be an integer >= 1; got {pose_batch!r}")
         self.depth_every, self.depth_stride = depth_every, depth_stride
+        self.pose_batch = pose_batch
         self.recording = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
         sinks: list[Any] = []
         if spawn:
@@ -171,6 +177,9 @@ class Recorder:
             self.recording.send_blueprint(blueprint())
         self._cycle = 0
         self._tcp_path: list[np.ndarray] = []
+        self._pose_t: list[float] = []
+        self._pose_pos: list[np.ndarray] = []
+        self._pose_quat: list[np.ndarray] = []
         self._shown: set[str] = set()
         self._closed = False
 
@@ -212,6 +221,7 @@ class Recorder:
         for name, label in _METRICS.items():
             self._log(f"metrics/{name}", rr.SeriesLines(names=[label]), static=True)
         self.log_bodies(episode)
+        self.flush_bodies()  # the true first poses replace the loader's default pose
         self.log_truth(episode)
         self._log("events", rr.TextLog(f"start: {episode.spec.scenario} seed {episode.seed}"))
 
@@ -250,6 +260,7 @@ class Recorder:
         self._set_time(episode)
         level = rr.TextLogLevel.INFO if result.success else rr.TextLogLevel.ERROR
         self._log("events", rr.TextLog(f"outcome: {result.outcome} ({result.reason})", level=level))
+        self.flush_bodies()
         self.close()
 
     def close(self) -> None:
@@ -281,17 +292,39 @@ class Recorder:
         )
 
     def log_bodies(self, episode: Episode) -> None:
-        """Every body's world pose at ``world/bodies/<body>`` and the growing TCP path."""
+        """Every body's world pose at ``world/bodies/<body>`` and the growing TCP path.
+
+        Poses are buffered and sent as columns every ``pose_batch`` cycles (and at the end):
+        one call per body per batch instead of one per body per cycle.
+        """
         d = episode.data
-        quats = xyzw_from_wxyz(d.xquat)
-        for i, path in enumerate(self._body_paths):
-            self._log(path, rr.Transform3D(translation=d.xpos[i], quaternion=quats[i]))
+        self._pose_t.append(float(d.time))
+        self._pose_pos.append(d.xpos.copy())
+        self._pose_quat.append(xyzw_from_wxyz(d.xquat))
+        if len(self._pose_t) >= self.pose_batch:
+            self.flush_bodies()
         self._tcp_path.append(d.site_xpos[self._pinch].astype(np.float32))
         if len(self._tcp_path) >= 2:
             self._log(
                 f"{WORLD}/robot/tcp_path",
                 rr.LineStrips3D([np.asarray(self._tcp_path)], colors=[(90, 160, 255)], radii=0.002),
             )
+
+    def flush_bodies(self) -> None:
+        """Send the buffered body poses on ``sim_time``."""
+        if not self._pose_t:
+            return
+        times = [rr.TimeColumn(TIMELINE, duration=np.asarray(self._pose_t))]
+        pos, quat = np.stack(self._pose_pos), np.stack(self._pose_quat)
+        for i, path in enumerate(self._body_paths):
+            self.recording.send_columns(
+                path,
+                indexes=times,
+                columns=rr.Transform3D.columns(translation=pos[:, i], quaternion=quat[:, i]),
+            )
+        self._pose_t.clear()
+        self._pose_pos.clear()
+        self._pose_quat.clear()
 
     def log_truth(self, episode: Episode) -> None:
         """The true forearm capsule and hand geoms, as wireframes, in world coordinates."""

@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,41 +93,57 @@ def crop_aoi(
         The AoI cloud (possibly with zero points), or None when any AoI corner is behind
         the camera or the window misses the image (AOI_OUT_OF_VIEW).
     """
-    uv, z = project_points(frame, box.corners())
-    if not np.all(z > _MIN_Z_M) or not np.all(np.isfinite(uv)):
+    wfc = frame.world_from_camera
+    rot = wfc[:3, :3]
+    # corners in the optical frame: p_c = Rᵀ (p_w − t), one (8, 3) product
+    pc = (box.corners() - wfc[:3, 3]) @ rot
+    z = pc[:, 2]
+    z_min, z_max = float(z.min()), float(z.max())
+    if not z_min > _MIN_Z_M:  # also catches NaN
         return None
     k = frame.intrinsics
+    u = pc[:, 0] * (k.fx / z)
+    v = pc[:, 1] * (k.fy / z)
+    u_min, u_max, v_min, v_max = float(u.min()), float(u.max()), float(v.min()), float(v.max())
+    if not all(map(math.isfinite, (u_min, u_max, v_min, v_max))):
+        return None
     # Pixel (r, c) covers [c - 0.5, c + 0.5): round the corner span outward.
-    c0 = max(int(np.floor(uv[:, 0].min() + 0.5)), 0)
-    c1 = min(int(np.floor(uv[:, 0].max() + 0.5)) + 1, k.width)
-    r0 = max(int(np.floor(uv[:, 1].min() + 0.5)), 0)
-    r1 = min(int(np.floor(uv[:, 1].max() + 0.5)) + 1, k.height)
+    c0 = max(math.floor(u_min + k.cx + 0.5), 0)
+    c1 = min(math.floor(u_max + k.cx + 0.5) + 1, k.width)
+    r0 = max(math.floor(v_min + k.cy + 0.5), 0)
+    r1 = min(math.floor(v_max + k.cy + 0.5) + 1, k.height)
     if c0 >= c1 or r0 >= r1:
         return None
     window = (r0, r1, c0, c1)
     sub = frame.depth_m[r0:r1, c0:c1]
     # Only depths the cube can have pass (this drops the background before any
     # arithmetic). NaN fails both comparisons, inf the upper one, 0 and negatives the lower.
-    z_lo = max(depth_min_m, float(z.min()))
-    z_hi = min(depth_max_m, float(z.max()))
-    valid = (sub >= z_lo) & (sub <= z_hi)
+    z_lo = max(depth_min_m, z_min)
+    z_hi = min(depth_max_m, z_max)
+    valid = sub >= z_lo
+    valid &= sub <= z_hi
     if self_mask is not None:
         valid &= ~self_mask[r0:r1, c0:c1]
-    rows, cols = np.nonzero(valid)
-    zz = sub[rows, cols].astype(np.float64)
-    xs = (cols + (c0 - k.cx)) * (zz / k.fx)
-    ys = (rows + (r0 - k.cy)) * (zz / k.fy)
-    wfc = frame.world_from_camera
+    # flat indices + divmod: about half the cost of np.nonzero on a 2-D mask
+    flat = np.flatnonzero(valid)
+    rows, cols = np.divmod(flat, c1 - c0)
+    zz = sub.reshape(-1)[flat] if sub.flags.c_contiguous else sub[rows, cols]
+    zz = zz.astype(np.float64)
+    cam = np.empty((3, zz.shape[0]))
+    np.multiply(cols + (c0 - k.cx), zz, out=cam[0])
+    cam[0] *= 1.0 / k.fx
+    np.multiply(rows + (r0 - k.cy), zz, out=cam[1])
+    cam[1] *= 1.0 / k.fy
+    cam[2] = zz
+    # p_w = R p_c + t as one (3, 3) × (3, N) product; the cube test runs on its rows.
+    world = rot @ cam
+    world += wfc[:3, 3:4]
     lo = box.center - box.half_size
     hi = box.center + box.half_size
-    # p_w = R p_c + t one axis at a time: no (N, 3) camera-frame array, and the cube test
-    # runs on the coordinate columns before the (N, 3) result is assembled.
-    world = []
-    inside = None
+    inside = world[0] >= lo[0]
     for i in range(3):
-        w = wfc[i, 0] * xs + wfc[i, 1] * ys + wfc[i, 2] * zz + wfc[i, 3]
-        m = (w >= lo[i]) & (w <= hi[i])
-        inside = m if inside is None else inside & m
-        world.append(w)
-    pts = np.column_stack([w[inside] for w in world]) if zz.size else np.zeros((0, 3))
+        if i:
+            inside &= world[i] >= lo[i]
+        inside &= world[i] <= hi[i]
+    pts = world.T[inside]  # (M, 3), C-contiguous copy
     return AoiCloud(points=pts, rows=rows[inside], cols=cols[inside], window=window)

@@ -26,6 +26,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from perception.types import CameraIntrinsics, GraspFrame, Plane
@@ -43,7 +45,14 @@ _MIN_IN_PLANE = 0.1  # |in-plane component| of v̂_eh below which the fallback i
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
+    return v / math.sqrt(v @ v)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two (3,) vectors (``np.cross`` costs ~10× more on one pair)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def grasp_axes(
@@ -66,15 +75,19 @@ def grasp_axes(
         x = -x
     v = _unit(np.asarray(hand, float) - np.asarray(elbow, float))
     z = v - (v @ x) * x
-    if np.linalg.norm(z) < _MIN_IN_PLANE:
+    if math.sqrt(z @ z) < _MIN_IN_PLANE:
         z = centroid - hand
         z = z - (z @ x) * x
-        if np.linalg.norm(z) < 1e-9:
+        if math.sqrt(z @ z) < 1e-9:
             axis = np.eye(3)[int(np.argmin(np.abs(x)))]
             z = axis - (axis @ x) * x
     z = _unit(z)
-    y = np.cross(z, x)
-    return np.column_stack([x, y, z])
+    y = _cross(z, x)
+    rot = np.empty((3, 3))
+    rot[:, 0] = x
+    rot[:, 1] = y
+    rot[:, 2] = z
+    return rot
 
 
 def grasp_query_point(
@@ -94,7 +107,7 @@ def grasp_query_point(
     """
     elbow = np.asarray(elbow, float)
     query = plane.project(elbow + extension_factor * (np.asarray(hand, float) - elbow))
-    beyond = float(np.max((target_points - query) @ z_axis))
+    beyond = float((target_points @ z_axis).max()) - float(query @ z_axis)
     if beyond > -margin_m:
         query = query + (beyond + margin_m) * z_axis
     return query
@@ -121,11 +134,11 @@ def half_pixel_m(
     whose outward normal is ``direction`` (3,) — the mean inward offset of the outermost
     pixel sample of that edge."""
     rot = world_from_camera[:3, :3]
-    x, y, z = rot.T @ (point - world_from_camera[:3, 3])
-    gx, gy, gz = rot.T @ direction
+    x, y, z = ((point - world_from_camera[:3, 3]) @ rot).tolist()
+    gx, gy, gz = (direction @ rot).tolist()
     du = intrinsics.fx * (gx * z - x * gz) / (z * z)
     dv = intrinsics.fy * (gy * z - y * gz) / (z * z)
-    px_per_m = float(np.hypot(du, dv))
+    px_per_m = math.hypot(du, dv)
     if not px_per_m > 0.0:
         return 0.0
     return 0.5 * max(abs(du), abs(dv)) / px_per_m / px_per_m
@@ -157,9 +170,10 @@ def grasp_point(
     dist = np.sqrt(np.einsum("ij,ij->i", d, d))
     i0 = int(np.argmin(dist))
     p0 = pts[i0]
-    mean = pts[dist <= dist[i0] + band_m].mean(axis=0)
+    band = pts[dist <= dist[i0] + band_m]
+    mean = np.ones(band.shape[0]) @ band / band.shape[0]
     outward = query - p0
-    norm = float(np.linalg.norm(outward))
+    norm = math.sqrt(outward @ outward)
     if not norm > 1e-9:
         return plane.project(p0)
     g = outward / norm
@@ -191,8 +205,36 @@ def grasp_frame(
         reach_margin_m: least reach of the query beyond the board along z [m].
         edge_band_m: width of the edge band averaged for the grasp point [m].
     """
+    centroid = np.ones(target_points.shape[0]) @ target_points / target_points.shape[0]
+    return _grasp_frame(
+        plane,
+        target_points,
+        centroid,
+        elbow,
+        hand,
+        world_from_camera,
+        intrinsics,
+        extension_factor,
+        reach_margin_m,
+        edge_band_m,
+    )
+
+
+def _grasp_frame(
+    plane: Plane,
+    target_points: np.ndarray,
+    centroid: np.ndarray,
+    elbow: np.ndarray,
+    hand: np.ndarray,
+    world_from_camera: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    extension_factor: float,
+    reach_margin_m: float,
+    edge_band_m: float,
+) -> GraspFrame:
+    """:func:`grasp_frame` with the board ``centroid`` (3,) already computed (Perceiver)."""
     origin = world_from_camera[:3, 3]
-    rotation = grasp_axes(plane.normal, elbow, hand, origin, target_points.mean(axis=0))
+    rotation = grasp_axes(plane.normal, elbow, hand, origin, centroid)
     query = grasp_query_point(
         plane, elbow, hand, rotation[:, 2], target_points, extension_factor, reach_margin_m
     )

@@ -26,8 +26,8 @@ import numpy as np
 from perception.aoi import aoi_box, crop_aoi
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
-from perception.grasp import grasp_frame
-from perception.ransac import fit_plane_ransac, fit_plane_trimmed
+from perception.grasp import _grasp_frame
+from perception.ransac import _centroid, fit_plane_ransac, fit_plane_trimmed
 from perception.segment import largest_component, planar_extent
 from perception.skeleton import (
     SkeletonFilter,
@@ -294,14 +294,15 @@ class Perceiver:
         measured = Plane(normal=normal, offset=offset, inlier_count=target.shape[0])
         if target.shape[0] < cfg.min_target_points or extent < cfg.min_target_extent_m:
             return done(Status.TARGET_TOO_SMALL, plane=measured, **common)
-        centroid = target.mean(axis=0)
+        centroid = _centroid(target)
         plane = self._plane_filter.update(measured, centroid) if cfg.plane_filter else measured
         common["plane"] = plane
 
         # 4. grasp
-        grasp = grasp_frame(
+        grasp = _grasp_frame(
             plane,
             target,
+            centroid,
             elbow,
             hand,
             frame.world_from_camera,

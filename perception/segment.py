@@ -30,19 +30,24 @@ def largest_component(
     Returns:
         (N,) bool, True for the points of the largest component (all False if none kept).
     """
-    out = np.zeros(rows.shape[0], dtype=bool)
-    if not np.any(keep):
-        return out
-    grid = np.zeros(shape, dtype=bool)
-    grid[rows[keep], cols[keep]] = True
+    kr, kc = rows[keep], cols[keep]
+    if kr.shape[0] == 0:
+        return np.zeros(rows.shape[0], dtype=bool)
+    # Label only the kept pixels' bounding box (the board is a fraction of the window).
+    r0, c0 = int(kr.min()), int(kc.min())
+    grid = np.zeros((int(kr.max()) - r0 + 1, int(kc.max()) - c0 + 1), dtype=bool)
+    kr -= r0
+    kc -= c0
+    grid[kr, kc] = True
     labels, count = ndimage.label(grid, structure=_EIGHT)
     if count == 1:
         return keep.copy()
-    point_labels = labels[rows, cols]
-    sizes = np.bincount(point_labels[keep], minlength=count + 1)
+    kept_labels = labels[kr, kc]
+    sizes = np.bincount(kept_labels, minlength=count + 1)
     sizes[0] = 0
-    out = point_labels == int(np.argmax(sizes))
-    return out & keep
+    out = np.zeros(rows.shape[0], dtype=bool)
+    out[np.flatnonzero(keep)[kept_labels == int(np.argmax(sizes))]] = True
+    return out
 
 
 def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
@@ -53,5 +58,5 @@ def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
     """
     if points.shape[0] < 2:
         return 0.0
-    proj = points @ in_plane_axes
-    return float(np.max(proj.max(axis=0) - proj.min(axis=0)))
+    proj = in_plane_axes.T @ points.T  # (2, N): contiguous rows reduce fast
+    return float(np.max(proj.max(axis=1) - proj.min(axis=1)))

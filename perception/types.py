@@ -10,6 +10,7 @@ naming the argument, the expected shape/dtype and what was given.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -196,6 +197,9 @@ class Sphere:
         object.__setattr__(self, "center", as_vector("center", self.center))
 
 
+_CORNER_SIGNS = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+
+
 @dataclass(frozen=True, eq=False)
 class Box:
     """World-axis-aligned box: ``center`` (3,) [m] and ``half_size`` (3,) [m] per axis."""
@@ -209,8 +213,7 @@ class Box:
 
     def corners(self) -> np.ndarray:
         """The 8 corners, (8, 3) [m]."""
-        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
-        return self.center + signs * self.half_size
+        return self.center + _CORNER_SIGNS * self.half_size
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: which of ``points`` (N, 3) [m] lie inside (boundary included)."""
@@ -230,9 +233,13 @@ class Plane:
 
     def __post_init__(self) -> None:
         n = np.array(self.normal, dtype=np.float64)
-        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
+        norm = math.hypot(*n.tolist()) if n.shape == (3,) else 0.0
+        # hypot is inf with an inf entry and NaN with a NaN one (and no inf)
+        if not (math.isfinite(norm) and norm > 0.0):
             raise PerceptionError(f"normal must be a finite non-zero (3,) vector; got {n}")
-        object.__setattr__(self, "normal", as_vector("normal", n / np.linalg.norm(n)))
+        n /= norm
+        n.flags.writeable = False
+        object.__setattr__(self, "normal", n)
         object.__setattr__(self, "offset", float(self.offset))
         object.__setattr__(self, "inlier_count", int(self.inlier_count))
 

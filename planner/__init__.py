@@ -1,0 +1,41 @@
+"""mink-based handoff controller: IK tasks and limits, the perceived forearm as a dynamic
+obstacle, and the handoff state machine (WAIT → APPROACH → GRASP → CLOSE → RELEASE_WAIT →
+RETREAT → HOLD, with BACK_OFF)."""
+
+from planner.config import ControllerConfig
+from planner.controller import HandoffController
+from planner.errors import PlannerError
+from planner.grasp_pose import (
+    GripperAxes,
+    grasp_tcp_pose,
+    gripper_axes,
+    pregrasp_position,
+    tcp_rotation,
+)
+from planner.ik import ArmIK, DynamicCollisionLimit, gripper_linkage_table
+from planner.names import RobotNames
+from planner.obstacles import ObstacleSet, robot_collision_geoms
+from planner.speed import tcp_speed_cap
+from planner.target_filter import GraspTargetFilter
+from planner.types import Command, Phase
+
+__all__ = [
+    "ArmIK",
+    "Command",
+    "ControllerConfig",
+    "DynamicCollisionLimit",
+    "GraspTargetFilter",
+    "GripperAxes",
+    "HandoffController",
+    "ObstacleSet",
+    "Phase",
+    "PlannerError",
+    "RobotNames",
+    "grasp_tcp_pose",
+    "gripper_axes",
+    "gripper_linkage_table",
+    "pregrasp_position",
+    "robot_collision_geoms",
+    "tcp_rotation",
+    "tcp_speed_cap",
+]

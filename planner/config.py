@@ -1,0 +1,208 @@
+"""Configuration of the handoff controller: one keyword-only frozen dataclass."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import qpsolvers
+
+from planner.errors import PlannerError
+
+__all__ = ["ControllerConfig"]
+
+
+def _vec3(name: str, value: object) -> tuple[float, float, float]:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise PlannerError(f"{name} must be 3 finite numbers [m]; got {value!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+# name -> (low, high, low inclusive); all checked as finite real numbers.
+_RANGES: dict[str, tuple[float, float, bool]] = {
+    "control_rate_hz": (10.0, 2000.0, True),
+    "position_cost": (0.0, 1e3, False),
+    "orientation_cost": (0.0, 1e3, False),
+    "posture_cost": (0.0, 10.0, True),
+    "frame_lm_damping": (0.0, 10.0, True),
+    "solver_damping": (0.0, 1.0, True),
+    "collision_min_distance_m": (0.0, 0.3, True),
+    "contact_min_distance_m": (0.0, 0.3, True),
+    "bench_min_distance_m": (0.0, 0.2, True),
+    "collision_detection_distance_m": (0.0, 1.0, False),
+    "collision_gain": (0.0, 1.0, False),
+    "max_tcp_speed_m_s": (0.0, 2.0, False),
+    "near_human_tcp_speed_m_s": (0.0, 2.0, False),
+    "speed_far_separation_m": (0.0, 2.0, False),
+    "speed_near_separation_m": (0.0, 2.0, True),
+    "max_tcp_angular_speed_rad_s": (0.0, 10.0, False),
+    "joint_velocity_limit_rad_s": (0.0, 3.2, False),
+    "standoff_m": (0.02, 0.5, True),
+    "insertion_depth_m": (0.0, 0.05, True),
+    "latch_distance_m": (0.0, 0.5, True),
+    "target_filter_tau_s": (0.0, 5.0, True),
+    "pregrasp_tolerance_m": (1e-4, 0.1, True),
+    "pregrasp_tolerance_deg": (0.01, 45.0, True),
+    "grasp_tolerance_m": (1e-4, 0.05, True),
+    "grasp_tolerance_deg": (0.01, 20.0, True),
+    "perception_timeout_s": (0.0, 10.0, False),
+    "obstacle_memory_s": (0.0, 30.0, True),
+    "withdraw_distance_m": (0.01, 1.0, True),
+    "close_min_s": (0.0, 5.0, True),
+    "close_timeout_s": (0.0, 10.0, False),
+    "gripper_still_rad_s": (0.0, 10.0, False),
+    "gripper_open_rad": (0.0, 0.8, True),
+    "release_distance_m": (0.0, 1.0, False),
+    "release_untracked_s": (0.0, 10.0, False),
+    "release_wait_timeout_s": (0.0, 60.0, False),
+    "back_off_min_s": (0.0, 10.0, True),
+    "unreachable_timeout_s": (0.0, 60.0, False),
+    "progress_epsilon_m": (0.0, 0.1, False),
+    "resync_threshold_rad": (0.0, 3.2, False),
+    "gripper_open_ctrl": (0.0, 255.0, True),
+    "gripper_closed_ctrl": (0.0, 255.0, True),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerConfig:
+    """Every tunable of :class:`~planner.controller.HandoffController`; units in the names.
+
+    Variants are made with :meth:`replace` (``dataclasses.replace``), never by mutation.
+
+    Attributes:
+        solver: QP solver name for mink (one of ``qpsolvers.available_solvers``).
+        control_rate_hz: rate at which ``step`` is called [Hz]; the IK step is ``1/rate`` [s].
+        position_cost, orientation_cost: FrameTask costs on the pinch site [1/m], [1/rad].
+        posture_cost: PostureTask cost toward the ready pose [1/rad].
+        frame_lm_damping: FrameTask Levenberg-Marquardt damping.
+        solver_damping: global damping passed to ``mink.solve_ik``.
+        collision_min_distance_m: clearance kept to the perceived forearm/hand [m].
+        contact_min_distance_m: the same clearance during GRASP, CLOSE and RELEASE_WAIT, where
+            the fingers must come close to the hand that holds the board [m].
+        bench_min_distance_m: clearance kept to the bench top [m].
+        collision_detection_distance_m: pairs closer than this enter the QP [m].
+        collision_gain: mink's CollisionAvoidanceLimit gain in (0, 1].
+        max_tcp_speed_m_s: TCP speed cap far from the human [m/s].
+        near_human_tcp_speed_m_s: TCP speed cap at or inside ``speed_near_separation_m`` [m/s].
+        speed_far_separation_m, speed_near_separation_m: the cap ramps linearly between these
+            perceived separations [m] (speed-and-separation monitoring, ISO/TS 15066 spirit).
+        max_tcp_angular_speed_rad_s: TCP angular speed cap [rad/s].
+        joint_velocity_limit_rad_s: per-joint speed limit of the six arm joints [rad/s].
+        standoff_m: pre-grasp distance along grasp +z from the grasp point [m].
+        insertion_depth_m: how far the TCP goes past the board edge, along grasp -z [m].
+        latch_distance_m: inside this TCP-to-grasp-point distance the target is latched [m].
+        target_filter_tau_s: low-pass time constant of the perceived grasp [s] (0 = none).
+        pregrasp_tolerance_m, pregrasp_tolerance_deg: "reached" for waypoints (pre-grasp,
+            hold, ready) [m], [deg].
+        grasp_tolerance_m, grasp_tolerance_deg: "reached" for the grasp pose [m], [deg].
+        perception_timeout_s: no valid perception this long in APPROACH/GRASP → BACK_OFF [s].
+        obstacle_memory_s: the last perceived obstacle is kept this long without news [s].
+        withdraw_distance_m: latched grasp abandoned when the perceived grasp or the hand moves
+            this far from where it was latched [m].
+        close_min_s, close_timeout_s: CLOSE lasts at least / at most this long [s].
+        gripper_still_rad_s: the driver joint counts as stopped below this speed [rad/s].
+        gripper_open_rad: the driver joint counts as open below this angle [rad].
+        release_distance_m: release evidence: the hand's distance to the latched grasp point
+            grew by more than this since the latch [m].
+        release_untracked_s: release evidence: the hand not tracked this long [s].
+        release_wait_timeout_s: no release by then → open the gripper and BACK_OFF [s].
+        back_off_min_s: BACK_OFF lasts at least this long before resuming [s].
+        unreachable_timeout_s: no progress toward the target this long → "unreachable" [s].
+        progress_epsilon_m: an error improvement smaller than this is no progress [m].
+        resync_threshold_rad: commanded and measured arm joints farther apart than this make
+            the controller restart from the measured ones [rad].
+        hold_position_m: TCP position of the HOLD working pose, world [m].
+        ready_position_m: TCP position of the ready pose, world [m]; the gripper points +x.
+        gripper_open_ctrl, gripper_closed_ctrl: gripper actuator commands (0..255).
+        use_hand_sphere: also avoid the perceived hand sphere (not only the forearm capsule).
+    """
+
+    solver: str = "daqp"
+    control_rate_hz: float = 100.0
+    position_cost: float = 1.0
+    orientation_cost: float = 1.0
+    posture_cost: float = 1e-3
+    frame_lm_damping: float = 1e-3
+    solver_damping: float = 1e-4
+    collision_min_distance_m: float = 0.05
+    contact_min_distance_m: float = 0.01
+    bench_min_distance_m: float = 0.02
+    collision_detection_distance_m: float = 0.15
+    collision_gain: float = 0.85
+    max_tcp_speed_m_s: float = 0.25
+    near_human_tcp_speed_m_s: float = 0.08
+    speed_far_separation_m: float = 0.30
+    speed_near_separation_m: float = 0.10
+    max_tcp_angular_speed_rad_s: float = 1.5
+    joint_velocity_limit_rad_s: float = 1.5
+    standoff_m: float = 0.10
+    insertion_depth_m: float = 0.02
+    latch_distance_m: float = 0.09
+    target_filter_tau_s: float = 0.15
+    pregrasp_tolerance_m: float = 0.01
+    pregrasp_tolerance_deg: float = 5.0
+    grasp_tolerance_m: float = 0.002
+    grasp_tolerance_deg: float = 2.0
+    perception_timeout_s: float = 0.5
+    obstacle_memory_s: float = 1.0
+    withdraw_distance_m: float = 0.15
+    close_min_s: float = 0.3
+    close_timeout_s: float = 2.0
+    gripper_still_rad_s: float = 0.05
+    gripper_open_rad: float = 0.05
+    release_distance_m: float = 0.08
+    release_untracked_s: float = 0.5
+    release_wait_timeout_s: float = 3.0
+    back_off_min_s: float = 0.5
+    unreachable_timeout_s: float = 1.5
+    progress_epsilon_m: float = 0.01
+    resync_threshold_rad: float = 0.2
+    hold_position_m: tuple[float, float, float] = (0.45, 0.0, 1.05)
+    ready_position_m: tuple[float, float, float] = (0.42, 0.0, 1.10)
+    gripper_open_ctrl: float = 0.0
+    gripper_closed_ctrl: float = 255.0
+    use_hand_sphere: bool = True
+
+    def __post_init__(self) -> None:
+        available = tuple(qpsolvers.available_solvers)
+        if self.solver not in available:
+            raise PlannerError(f"solver must be one of {available}; got {self.solver!r}")
+        for name, (lo, hi, lo_incl) in _RANGES.items():
+            v = getattr(self, name)
+            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            ok = ok and (lo <= v if lo_incl else lo < v) and v <= hi
+            if not ok:
+                bracket = "[" if lo_incl else "("
+                raise PlannerError(f"{name} must be in {bracket}{lo}, {hi}]; got {v!r}")
+        for name in ("hold_position_m", "ready_position_m"):
+            object.__setattr__(self, name, _vec3(name, getattr(self, name)))
+        if not isinstance(self.use_hand_sphere, bool):
+            raise PlannerError(f"use_hand_sphere must be a bool; got {self.use_hand_sphere!r}")
+        if self.near_human_tcp_speed_m_s > self.max_tcp_speed_m_s:
+            raise PlannerError(
+                "near_human_tcp_speed_m_s must be in (0, max_tcp_speed_m_s="
+                f"{self.max_tcp_speed_m_s}]; got {self.near_human_tcp_speed_m_s!r}"
+            )
+        if self.speed_near_separation_m >= self.speed_far_separation_m:
+            raise PlannerError(
+                "speed_near_separation_m must be in [0, speed_far_separation_m="
+                f"{self.speed_far_separation_m}); got {self.speed_near_separation_m!r}"
+            )
+        if self.close_min_s > self.close_timeout_s:
+            raise PlannerError(
+                f"close_min_s must be in [0, close_timeout_s={self.close_timeout_s}]; "
+                f"got {self.close_min_s!r}"
+            )
+
+    @property
+    def dt_s(self) -> float:
+        """Control period [s] = ``1 / control_rate_hz``."""
+        return 1.0 / self.control_rate_hz
+
+    def replace(self, **changes: object) -> ControllerConfig:
+        """A copy with ``changes`` applied (validated again)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]

@@ -1,0 +1,298 @@
+"""Differential IK of the UR5e arm with mink: tasks, limits, the frozen gripper, one step.
+
+Per cycle: FrameTask on the pinch site (target: a point a short way along the straight line to
+the goal, so the motion is Cartesian-straight and well linearised), PostureTask toward the
+ready pose, ConfigurationLimit, VelocityLimit (arm joints), CollisionAvoidanceLimit (robot
+forearm … finger pads vs the perceived forearm/hand, and vs the bench). The 2F-85's eight
+joints are not IK variables: a ``DofFreezingTask`` passed as an equality constraint holds
+their velocity at exactly zero; their positions follow the measured driver joint through a
+table of the gripper linkage (:func:`gripper_linkage_table`).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import mink
+import mujoco
+import numpy as np
+
+from planner.config import ControllerConfig
+from planner.rotations import angle_between, slerp
+
+__all__ = [
+    "LINEARISATION_MARGIN_M",
+    "LOOKAHEAD_STEPS",
+    "ArmIK",
+    "DynamicCollisionLimit",
+    "gripper_linkage_table",
+]
+
+LOOKAHEAD_STEPS = 2.0  # the FrameTask target lies this many capped steps ahead
+# The collision limit is a linearisation: sliding along an obstacle while turning eats into
+# the clearance by a millimetre or two, so the QP keeps this much more than configured [m].
+LINEARISATION_MARGIN_M = 0.005
+
+
+class DynamicCollisionLimit(mink.CollisionAvoidanceLimit):
+    """mink's CollisionAvoidanceLimit with a broadphase that follows moving, resizing geoms.
+
+    mink caches the bounding-sphere radii at construction; the obstacle capsule changes size
+    every cycle, so the radii are read from ``model.geom_rbound`` on each call. Pairs with a
+    box (the bench top) are also culled by the distance of the other geom's bounding sphere
+    to the box itself, not to the box's (large) bounding sphere. Like mink's, this is a strict
+    pre-filter: it only drops pairs farther apart than the detection distance.
+    """
+
+    def __init__(self, model: mujoco.MjModel, geom_pairs: Sequence, **kwargs: Any) -> None:
+        super().__init__(model, geom_pairs, **kwargs)
+        self.broadphase_min_pairs = 0
+        pairs = np.array(self.geom_id_pairs, dtype=int).reshape(-1, 2)
+        is_box = model.geom_type == mujoco.mjtGeom.mjGEOM_BOX
+        # Put a box, if any, first in each pair.
+        swap = is_box[pairs[:, 1]] & ~is_box[pairs[:, 0]]
+        pairs[swap] = pairs[swap][:, ::-1]
+        g1, g2 = pairs[:, 0].copy(), pairs[:, 1].copy()
+        box = is_box[g1]
+        self._o_idx = np.flatnonzero(~box)
+        self._o_g1, self._o_g2 = g1[self._o_idx], g2[self._o_idx]
+        # Box pairs grouped by box (the bench top: one group).
+        self._box_groups = [
+            (int(b), np.flatnonzero(box & (g1 == b)), g2[box & (g1 == b)])
+            for b in np.unique(g1[box])
+        ]
+
+    def _broadphase_survivors(self, data: mujoco.MjData) -> np.ndarray:
+        margin = self.collision_detection_distance
+        rb = self.model.geom_rbound
+        xpos = data.geom_xpos
+        keep = []
+        if self._o_idx.size:
+            diff = xpos[self._o_g1] - xpos[self._o_g2]
+            bound = rb[self._o_g1] + rb[self._o_g2] + margin
+            keep.append(self._o_idx[(diff * diff).sum(axis=1) <= bound * bound])
+        for b, idx, others in self._box_groups:
+            local = (xpos[others] - xpos[b]) @ data.geom_xmat[b].reshape(3, 3)
+            excess = np.maximum(np.abs(local) - self.model.geom_size[b], 0.0)
+            bound = rb[others] + margin
+            keep.append(idx[(excess * excess).sum(axis=1) <= bound * bound])
+        return np.concatenate(keep) if keep else np.zeros(0, dtype=int)
+
+
+def gripper_linkage_table(
+    model: mujoco.MjModel,
+    gripper_joints: Sequence[int],
+    driver_joint: int,
+    actuator: int,
+    ctrl_range: tuple[float, float] = (0.0, 255.0),
+    steps: int = 900,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Driver angle → all gripper joint angles, from a slow quasi-static close of the model.
+
+    Runs the robot's own (planning) model with gravity off, the arm pinned, and the gripper
+    actuator ramped from open to closed; the linkage's equality constraints settle the
+    passive joints. Returns (driver samples (n,) [rad], increasing; joint angles (n, k) [rad])
+    with k = ``len(gripper_joints)``, clipped to the joint ranges.
+    """
+    m = copy.deepcopy(model)
+    m.opt.gravity[:] = 0.0
+    d = mujoco.MjData(m)
+    adr = np.array([m.jnt_qposadr[j] for j in gripper_joints])
+    drv = int(m.jnt_qposadr[driver_joint])
+    rows, drivers = [], []
+    for k in range(steps + 200):
+        frac = min(1.0, k / steps)
+        d.ctrl[actuator] = ctrl_range[0] + frac * (ctrl_range[1] - ctrl_range[0])
+        mujoco.mj_step(m, d)
+        if k % 10 == 0:
+            drivers.append(float(d.qpos[drv]))
+            rows.append(d.qpos[adr].copy())
+    driver_arr, rows_arr = np.array(drivers), np.array(rows)
+    order = np.argsort(driver_arr, kind="stable")
+    driver_arr, rows_arr = driver_arr[order], rows_arr[order]
+    _, unique = np.unique(np.round(driver_arr, 5), return_index=True)
+    driver_arr, rows_arr = driver_arr[unique], rows_arr[unique]
+    lo = np.array([m.jnt_range[j, 0] for j in gripper_joints])
+    hi = np.array([m.jnt_range[j, 1] for j in gripper_joints])
+    return driver_arr, np.clip(rows_arr, lo, hi)
+
+
+class ArmIK:
+    """One mink differential-IK step of the arm toward a TCP goal, speed-capped.
+
+    Attributes:
+        configuration: the mink configuration (its ``data`` holds the commanded state).
+        frame_task, posture_task: the mink tasks.
+        obstacle_limit, bench_limit: collision limits (human obstacles, bench top).
+        limits: all limits passed to ``mink.solve_ik``.
+        arm_qpos, arm_dof: (6,) qpos / dof addresses of the arm joints.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        config: ControllerConfig,
+        arm_joints: Sequence[str],
+        gripper_joints: Sequence[str],
+        driver_joint: str,
+        gripper_actuator: str,
+        site: str,
+        robot_geoms: Sequence[int],
+        obstacle_geoms: Sequence[int],
+        bench_geom: int,
+    ) -> None:
+        self.model, self.config, self.site = model, config, site
+        self.site_id = model.site(site).id
+        arm_ids = [model.joint(j).id for j in arm_joints]
+        grip_ids = [model.joint(j).id for j in gripper_joints]
+        self.arm_qpos = np.array([model.jnt_qposadr[j] for j in arm_ids])
+        self.arm_dof = np.array([model.jnt_dofadr[j] for j in arm_ids])
+        self.arm_range = np.array([model.jnt_range[j] for j in arm_ids])
+        self.grip_qpos = np.array([model.jnt_qposadr[j] for j in grip_ids])
+        grip_dofs = [int(model.jnt_dofadr[j]) for j in grip_ids]
+        self._table_driver, self._table_rows = gripper_linkage_table(
+            model, grip_ids, model.joint(driver_joint).id, model.actuator(gripper_actuator).id
+        )
+        self.configuration = mink.Configuration(model)
+        self.frame_task = mink.FrameTask(
+            site,
+            "site",
+            position_cost=config.position_cost,
+            orientation_cost=config.orientation_cost,
+            lm_damping=config.frame_lm_damping,
+        )
+        self.posture_task = mink.PostureTask(model, cost=config.posture_cost)
+        self.tasks: list[mink.Task] = [self.frame_task, self.posture_task]
+        self.freeze = mink.DofFreezingTask(model, grip_dofs)
+        kw = {
+            "gain": config.collision_gain,
+            "collision_detection_distance": config.collision_detection_distance_m,
+        }
+        robot = list(robot_geoms)
+        self.obstacle_limit = DynamicCollisionLimit(
+            model,
+            [(robot, list(obstacle_geoms))],
+            minimum_distance_from_collisions=config.collision_min_distance_m
+            + LINEARISATION_MARGIN_M,
+            **kw,
+        )
+        self.bench_limit = DynamicCollisionLimit(
+            model,
+            [(robot, [bench_geom])],
+            minimum_distance_from_collisions=config.bench_min_distance_m + LINEARISATION_MARGIN_M,
+            **kw,
+        )
+        self.limits: list[mink.Limit] = [
+            mink.ConfigurationLimit(model),
+            mink.VelocityLimit(model, {j: config.joint_velocity_limit_rad_s for j in arm_joints}),
+            self.obstacle_limit,
+            self.bench_limit,
+        ]
+        self._q = self.configuration.q.copy()
+        self.set_gripper(0.0)
+
+    # --- state -----------------------------------------------------------------------------
+
+    def set_gripper(self, driver_rad: float) -> None:
+        """Set the (frozen) gripper joints from the measured driver angle [rad]."""
+        table = self._table_driver
+        d = min(max(driver_rad, table[0]), table[-1])
+        i = min(int(np.searchsorted(table, d)), len(table) - 1)
+        i0 = max(i - 1, 0)
+        span = table[i] - table[i0]
+        w = 0.0 if span <= 0.0 else (d - table[i0]) / span
+        self._q[self.grip_qpos] = (1.0 - w) * self._table_rows[i0] + w * self._table_rows[i]
+
+    def set_posture(self, q_arm: np.ndarray) -> None:
+        """PostureTask target (6,) [rad] for the arm (gripper joints at their current value)."""
+        q = self._q.copy()
+        q[self.arm_qpos] = q_arm
+        self.posture_task.set_target(q)
+
+    def update(self, q_arm: np.ndarray) -> None:
+        """Forward kinematics at arm angles ``q_arm`` (6,) [rad] (after writing obstacles)."""
+        self._q[self.arm_qpos] = q_arm
+        self.configuration.update(self._q)
+
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Current TCP position (3,) [m] and rotation (3, 3) from the last kinematics."""
+        data = self.configuration.data
+        return data.site_xpos[self.site_id].copy(), data.site_xmat[self.site_id].reshape(3, 3)
+
+    # --- one step ---------------------------------------------------------------------------
+
+    def step(
+        self,
+        q_arm: np.ndarray,
+        goal_position: np.ndarray,
+        goal_rotation: np.ndarray,
+        speed_m_s: float,
+        angular_speed_rad_s: float,
+        dt_s: float,
+    ) -> tuple[np.ndarray, bool]:
+        """One IK step from ``q_arm`` (6,) [rad] toward the goal TCP pose.
+
+        Call :meth:`update` with ``q_arm`` first. The TCP moves at most ``speed_m_s · dt_s``
+        [m] and turns at most ``angular_speed_rad_s · dt_s`` [rad] (checked on the resulting
+        forward kinematics; the joint step is scaled down, which keeps every limit satisfied
+        since each admits the zero step). Returns (new arm angles (6,) [rad], solved); on a QP
+        failure the arm holds still.
+        """
+        p, rot = self.tcp_pose()
+        rot = rot.copy()
+        delta = goal_position - p
+        dist = float(np.linalg.norm(delta))
+        ang = angle_between(rot, goal_rotation)
+        frac = 1.0
+        if dist > 1e-12:
+            frac = min(frac, LOOKAHEAD_STEPS * speed_m_s * dt_s / dist)
+        if ang > 1e-12:
+            frac = min(frac, LOOKAHEAD_STEPS * angular_speed_rad_s * dt_s / ang)
+        target_rot = slerp(rot, goal_rotation, frac)
+        self.frame_task.set_target(
+            mink.SE3.from_rotation_and_translation(
+                mink.SO3.from_matrix(target_rot), p + frac * delta
+            )
+        )
+        try:
+            v = mink.solve_ik(
+                self.configuration,
+                self.tasks,
+                dt_s,
+                self.config.solver,
+                damping=self.config.solver_damping,
+                limits=self.limits,
+                constraints=[self.freeze],
+            )
+        except mink.NoSolutionFound:
+            return np.array(q_arm, dtype=float), False
+        dq = v[self.arm_dof] * dt_s
+        return self._capped(q_arm, dq, p, rot, speed_m_s * dt_s, angular_speed_rad_s * dt_s), True
+
+    def _capped(
+        self,
+        q_arm: np.ndarray,
+        dq: np.ndarray,
+        p0: np.ndarray,
+        r0: np.ndarray,
+        max_lin_m: float,
+        max_ang_rad: float,
+    ) -> np.ndarray:
+        model, data = self.model, self.configuration.data
+        scale = 1.0
+        lo, hi = self.arm_range[:, 0], self.arm_range[:, 1]
+        q_new = np.clip(q_arm + dq, lo, hi)
+        for _ in range(4):
+            q_new = np.clip(q_arm + scale * dq, lo, hi)
+            data.qpos[self.arm_qpos] = q_new
+            mujoco.mj_kinematics(model, data)
+            lin = float(np.linalg.norm(data.site_xpos[self.site_id] - p0))
+            ang = angle_between(data.site_xmat[self.site_id].reshape(3, 3), r0)
+            ratio = max(lin / max_lin_m if max_lin_m > 0 else math.inf, ang / max_ang_rad)
+            if ratio <= 1.0:
+                return q_new
+            scale *= 0.999 / ratio
+        return np.array(q_arm, dtype=float)  # could not satisfy the cap: hold still

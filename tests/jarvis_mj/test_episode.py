@@ -1,0 +1,71 @@
+"""The closed loop: determinism, outcomes, and that perception never reads ground truth."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from jarvis_mj.episode import build_episode, run_episode
+from jarvis_mj.errors import ConfigError
+
+
+@pytest.fixture(scope="module")
+def nominal_record() -> dict:
+    return run_episode("nominal", 3).to_dict()
+
+
+def test_same_scenario_and_seed_give_the_same_record(nominal_record: dict) -> None:
+    again = run_episode("nominal", 3).to_dict()
+    for k in ("wall_s", "perception_ms", "ik_ms"):
+        nominal_record = {**nominal_record, k: None}
+        again[k] = None
+    assert again == nominal_record
+
+
+def test_nominal_episode_hands_over(nominal_record: dict) -> None:
+    r = nominal_record
+    assert r["outcome"] == "success", r
+    assert r["time_to_handover_s"] is not None and r["time_to_handover_s"] > 0
+    assert r["min_clearance_m"] > 0
+    assert r["grasp_error_m"] is not None and r["grasp_error_m"] < 0.02
+    assert r["hold_drift_m"] is not None and r["hold_drift_m"] < 0.005
+    assert r["perception_ms"]["p50"] > 0 and r["ik_ms"]["p99"] >= r["ik_ms"]["p50"]
+    required = {
+        "scenario", "seed", "outcome", "success", "time_to_handover_s", "min_clearance_m",
+        "grasp_error_m", "hold_drift_m", "perception_ms", "ik_ms", "sim_s", "wall_s",
+    }  # fmt: skip
+    assert required <= set(r)
+
+
+def test_time_limit_gives_timeout() -> None:
+    ep = build_episode("nominal", 0)
+    ep.spec = dataclasses.replace(ep.spec, time_limit_s=1.0)
+    ep.scorer.spec = ep.spec
+    result = ep.run()
+    assert result.outcome == "timeout"
+    assert result.sim_s == pytest.approx(1.0, abs=0.01)
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "3"])
+def test_bad_seed_is_a_clear_error(seed: object) -> None:
+    with pytest.raises(ConfigError, match="seed must be a non-negative integer"):
+        build_episode("nominal", seed)  # type: ignore[arg-type]
+
+
+def test_perception_and_planner_never_import_the_simulator_state() -> None:
+    """perception/ imports neither mujoco nor rerun; planner/ never sees the physics model."""
+    root = Path(__file__).resolve().parents[2]
+    for pkg, banned in (("perception", {"mujoco", "rerun", "jarvis_mj"}), ("planner", {"rerun"})):
+        for path in (root / pkg).glob("*.py"):
+            tree = ast.parse(path.read_text())
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Import):
+                    mods = [a.name.split(".")[0] for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.module:
+                    mods = [node.module.split(".")[0]]
+                else:
+                    continue
+                assert not banned & set(mods), f"{path.name} imports {banned & set(mods)}"
