@@ -14,16 +14,16 @@ import platform
 import sys
 import tempfile
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
-from jarvis_mj.episode import build_episode  # noqa: E402
-from jarvis_mj.evaluate import run_batch  # noqa: E402
+from jarvis_mj.episode import build_episode
+from jarvis_mj.evaluate import run_batch
 
 RESULTS = Path(__file__).resolve().parent / "results" / "loop.json"
 
@@ -100,7 +100,7 @@ def main() -> None:
         "workers2_episodes_per_s": eps2,
         "workers2_speedup": eps2 / eps1,
         "machine": _machine(),
-        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     for k, v in figures.items():
         print(f"{k:28s} {v:.3f}" if isinstance(v, float) else f"{k:28s} {v}")

@@ -25,7 +25,7 @@ from jarvis_mj.scenario import EpisodeSpec, Scenario, load_scenario
 from jarvis_mj.scene import SceneNames, build_physics, build_planning_model
 from jarvis_mj.scoring import EpisodeResult, Scorer
 from jarvis_mj.sensors import DepthCamera, SkeletonTracker
-from perception import DepthFrame, PerceptionConfig, PerceptionResult, Perceiver, Skeleton
+from perception import DepthFrame, Perceiver, PerceptionConfig, PerceptionResult, Skeleton
 from planner import Command, ControllerConfig, HandoffController
 
 __all__ = ["Episode", "EpisodeObserver", "build_episode", "run_episode"]

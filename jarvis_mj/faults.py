@@ -39,7 +39,9 @@ class FaultConfig:
     def __post_init__(self) -> None:
         arr = np.asarray(self.yank_m, dtype=float)
         if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.linalg.norm(arr) > 0.15:
-            raise ConfigError(f"faults.yank_m must be 3 numbers of norm <= 0.15 m; got {self.yank_m!r}")
+            raise ConfigError(
+                f"faults.yank_m must be 3 numbers of norm <= 0.15 m; got {self.yank_m!r}"
+            )
         object.__setattr__(self, "yank_m", tuple(float(v) for v in arr))
         for name, lo, hi in (
             ("depth_drop_rate_hz", 0.0, 30.0),

@@ -123,7 +123,10 @@ class Scorer:
         geom_body = model.geom_bodyid
         collidable = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
         self.robot_geom = np.array(
-            [body_name[geom_body[g]].startswith("robot/") and collidable[g] for g in range(model.ngeom)]
+            [
+                body_name[geom_body[g]].startswith("robot/") and collidable[g]
+                for g in range(model.ngeom)
+            ]
         )
         self.human_geom = np.array(
             [body_name[geom_body[g]].startswith("human/") for g in range(model.ngeom)]
@@ -249,7 +252,10 @@ class Scorer:
             self.released_at = float(d.time)
             event = "human released the board"
         if self.released_at is not None and not self.done:
-            if not self.both_pads and d.xpos[self.board_body][2] < d.site_xpos[self.pinch][2] - 0.05:
+            if (
+                not self.both_pads
+                and d.xpos[self.board_body][2] < d.site_xpos[self.pinch][2] - 0.05
+            ):
                 self._end("drop", "the board fell out of the gripper")
             elif self.phase == "HOLD" and self.both_pads:
                 rel = self._board_in_pinch()
@@ -257,7 +263,9 @@ class Scorer:
                     self.hold_start, self.hold_ref = float(d.time), rel
                 else:
                     assert self.hold_ref is not None
-                    self.hold_drift = max(self.hold_drift, float(np.linalg.norm(rel - self.hold_ref)))
+                    self.hold_drift = max(
+                        self.hold_drift, float(np.linalg.norm(rel - self.hold_ref))
+                    )
                     if d.time - self.hold_start >= self.spec.hold_duration_s:
                         self._end("success", "board held at the hold pose")
             elif self.phase == "HOLD" and not self.both_pads and self.hold_start is not None:
@@ -292,7 +300,9 @@ class Scorer:
         pts = self._board_points_world()
         self._g2b = float(np.min(np.linalg.norm(pts - self.d.site_xpos[self.pinch], axis=1)))
 
-    def finish(self, perception_ms: list[float], ik_ms: list[float], wall_s: float) -> EpisodeResult:
+    def finish(
+        self, perception_ms: list[float], ik_ms: list[float], wall_s: float
+    ) -> EpisodeResult:
         if not self.done:
             if self.spec.expect == "keep" and self.released_at is None and not self.both_pads:
                 self._end("success", "left the board with the person")

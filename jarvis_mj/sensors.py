@@ -89,7 +89,9 @@ class DepthNoise:
         return z.astype(np.float32, copy=False)
 
 
-def camera_intrinsics(model: mujoco.MjModel, camera: str, width: int, height: int) -> CameraIntrinsics:
+def camera_intrinsics(
+    model: mujoco.MjModel, camera: str, width: int, height: int
+) -> CameraIntrinsics:
     """Pinhole intrinsics [px] of a MuJoCo camera rendered at ``width`` x ``height``.
 
     MuJoCo's vertical field of view spans the image height; pixels are square and the principal
@@ -129,7 +131,9 @@ class DepthCamera:
             self._cam_id = model.camera(camera).id
         except KeyError:
             known = [model.camera(i).name for i in range(model.ncam)]
-            raise ConfigError(f"camera {camera!r} not in the model; known cameras: {known}") from None
+            raise ConfigError(
+                f"camera {camera!r} not in the model; known cameras: {known}"
+            ) from None
         width, height = (int(v) for v in model.cam_resolution[self._cam_id])
         if width <= 1 or height <= 1:
             width, height = 640, 480
@@ -207,7 +211,9 @@ class SkeletonNoise:
             if not (isinstance(v, int | float) and lo <= v <= hi):
                 raise ConfigError(f"skeleton_noise.{name} must be in [{lo}, {hi}]; got {v!r}")
         if not isinstance(self.latency_frames, int) or not isinstance(self.outlier_max_frames, int):
-            raise ConfigError("skeleton_noise.latency_frames and outlier_max_frames must be integers")
+            raise ConfigError(
+                "skeleton_noise.latency_frames and outlier_max_frames must be integers"
+            )
 
 
 class SkeletonTracker:

@@ -5,9 +5,9 @@
 
 * ``world/visual_geometries/<body>/<geom>`` — the cell's MJCF geometry (static, once, through
   ``rerun_loader_mjcf``), attached to the body frames ``world/bodies/<body>`` whose poses are
-  logged every camera cycle;
+  logged for every camera cycle (sent in batches);
 * ``world/camera`` — the depth camera: a static pinhole (OpenCV optical frame, RDF) and the
-  extrinsics perception was given; ``world/camera/depth`` the depth image [m];
+  extrinsics perception was given; ``world/camera/depth`` the depth image (uint16 mm);
 * ``world/perception/*`` — what perception made of the frame (AoI box and points, board points,
   forearm capsule, hand sphere, grasp axes); ``world/skeleton/{raw,filtered}`` the tracker's
   points;

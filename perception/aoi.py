@@ -30,9 +30,11 @@ _MIN_Z_M = 1e-6  # a corner at or behind this z [m] in the optical frame is "beh
 def aoi_box(elbow: np.ndarray, hand: np.ndarray, size_m: float, offset_m: float) -> Box:
     """AoI cube of side ``size_m`` [m] centred ``offset_m`` [m] beyond ``hand`` along
     elbow→hand. ``elbow`` and ``hand`` (3,) [m] must not coincide."""
-    v = np.asarray(hand, float) - np.asarray(elbow, float)
-    u = v / np.linalg.norm(v)
-    return Box(center=np.asarray(hand, float) + offset_m * u, half_size=np.full(3, size_m / 2))
+    hand = np.asarray(hand, float)
+    v = hand - np.asarray(elbow, float)
+    u = v / math.sqrt(v @ v)
+    half = size_m / 2
+    return Box(center=hand + offset_m * u, half_size=(half, half, half))
 
 
 def camera_from_world(world_from_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +45,7 @@ def hand_sphere(
     Returns None when elbow and hand coincide (no direction).
     """
     v = np.asarray(hand, float) - np.asarray(elbow, float)
-    n = float(np.linalg.norm(v))
+    n = math.sqrt(v @ v)
     if not n > 0.0:
         return None
     return Sphere(center=np.asarray(hand, float) + offset_m * v / n, radius_m=float(radius_m))
@@ -53,13 +54,16 @@ def hand_sphere(
 def hand_offered(elbow: np.ndarray, hand: np.ndarray, robot_reference: np.ndarray) -> bool:
     """Paper §4.1 cue: True when the hand is strictly closer to ``robot_reference`` than the
     elbow (all (3,) [m], world frame)."""
-    r = np.asarray(robot_reference, float)
-    return bool(np.linalg.norm(np.asarray(hand) - r) < np.linalg.norm(np.asarray(elbow) - r))
+    r = np.asarray(robot_reference, float).tolist()
+    return math.dist(np.asarray(hand, float).tolist(), r) < math.dist(
+        np.asarray(elbow, float).tolist(), r
+    )
 
 
 def is_degenerate(elbow: np.ndarray, hand: np.ndarray, min_length_m: float) -> bool:
     """True when the forearm is shorter than ``min_length_m`` [m] (no usable direction)."""
-    return not float(np.linalg.norm(np.asarray(hand) - np.asarray(elbow))) >= min_length_m
+    length = math.dist(np.asarray(hand, float).tolist(), np.asarray(elbow, float).tolist())
+    return not length >= min_length_m
 
 
 @dataclass
@@ -143,13 +147,14 @@ class SkeletonFilter:
             return self._held(raw.stamp_s), True
         if s is None or raw.stamp_s - s.stamp_s > self.hold_s:
             return self._accept(raw, smooth=False), False
-        jump = max(np.linalg.norm(raw.elbow - s.elbow), np.linalg.norm(raw.hand - s.hand))
+        elbow, hand = raw.elbow.tolist(), raw.hand.tolist()
+        jump = max(math.dist(elbow, s.elbow.tolist()), math.dist(hand, s.hand.tolist()))
         if jump <= self.max_jump_m:
             return self._accept(raw, smooth=True), False
         c = self._candidate
         if (
             c is not None
-            and max(np.linalg.norm(raw.elbow - c[0]), np.linalg.norm(raw.hand - c[1]))
+            and max(math.dist(elbow, c[0].tolist()), math.dist(hand, c[1].tolist()))
             <= self.max_jump_m
         ):
             self._candidate_count += 1

@@ -170,7 +170,7 @@ class Skeleton:
     @property
     def tracked(self) -> bool:
         """True when both joints are finite."""
-        return bool(np.all(np.isfinite(self.elbow)) and np.all(np.isfinite(self.hand)))
+        return all(map(math.isfinite, self.elbow.tolist() + self.hand.tolist()))
 
 
 @dataclass(frozen=True, eq=False)

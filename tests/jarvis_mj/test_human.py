@@ -32,7 +32,10 @@ def _run(behaviour: HumanBehaviour, seconds: float) -> tuple[float, HumanScript,
         scratch.qpos[:] = data.qpos
         scratch.qpos[qadr] = q
         mujoco.mj_kinematics(model, scratch)
-        worst = max(worst, float(np.linalg.norm(scratch.site("human/hand").xpos - data.site("human/hand").xpos)))
+        worst = max(
+            worst,
+            float(np.linalg.norm(scratch.site("human/hand").xpos - data.site("human/hand").xpos)),
+        )
     return worst, script, data
 
 
@@ -40,7 +43,9 @@ def test_arm_follows_its_script_within_1cm() -> None:
     worst, script, data = _run(HumanBehaviour(), 2.0)
     assert worst < 0.01
     assert script.phase is HumanPhase.OFFERING
-    np.testing.assert_allclose(data.site("human/hand").xpos, HumanBehaviour().offer_hand_pos, atol=0.005)
+    np.testing.assert_allclose(
+        data.site("human/hand").xpos, HumanBehaviour().offer_hand_pos, atol=0.005
+    )
 
 
 def test_offer_puts_hand_closer_to_robot_than_elbow_and_withhold_the_elbow() -> None:

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from jarvis_mj.errors import ConfigError
 from jarvis_mj.scene import (
     BoardConfig,
     CameraConfig,
@@ -17,7 +18,6 @@ from jarvis_mj.scene import (
     build_physics,
     build_planning_model,
 )
-from jarvis_mj.errors import ConfigError
 from models import scene_xml
 
 SCENES = {

@@ -1,0 +1,78 @@
+"""Regenerate the README's measured figures from real runs (never typed by hand).
+
+    python scripts/update_readme.py [--episodes N] [--skip-eval]
+
+Runs ``jarvis-mj eval`` over the built-in scenarios (JSON lines in out/readme_eval.jsonl), then
+writes its table and the numbers in bench/results/*.json between the README's
+``<!-- figures:begin -->`` and ``<!-- figures:end -->`` markers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = [
+    "nominal", "tilted", "boards", "drift", "noisy_skeleton", "noisy_depth",
+    "withhold", "withdraw", "no_release",
+]  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--skip-eval", action="store_true")
+    args = ap.parse_args()
+    jsonl = ROOT / "out" / "readme_eval.jsonl"
+    if not args.skip_eval:
+        cmd = [sys.executable, "-m", "jarvis_mj", "eval", "--episodes", str(args.episodes)]
+        for s in SCENARIOS:
+            cmd += ["--scenario", s]
+        cmd += ["--json", str(jsonl), "--workers", "2", "--seed", "5000", "--no-progress"]
+        subprocess.run(cmd, check=False, cwd=ROOT)
+    sys.path.insert(0, str(ROOT))
+    from jarvis_mj.evaluate import format_table, read_records, summarize
+
+    records = read_records(jsonl)
+    parts = [
+        f"Success rates from `jarvis-mj eval` ({args.episodes} seeded episodes per scenario, "
+        f"seeds from 5000; {len(records)} episodes in `out/readme_eval.jsonl`):",
+        "",
+        format_table(summarize(records)),
+        "",
+    ]
+    for name in ("perception", "planner", "loop"):
+        path = ROOT / "bench" / "results" / f"{name}.json"
+        if not path.exists():
+            continue
+        data = json.loads(path.read_text())
+        rows = [
+            f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
+            for k, v in data.items()
+            if not isinstance(v, dict)
+        ]
+        machine = data.get("machine", {})
+        parts += [
+            f"`bench/{name}.py` ({machine.get('cores')} cores, {machine.get('cpu')}, "
+            f"{data.get('date')}):",
+            "",
+            "| figure | value |",
+            "|---|---|",
+            *rows,
+            "",
+        ]
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    begin, end = "<!-- figures:begin -->", "<!-- figures:end -->"
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    readme.write_text(head + begin + "\n" + "\n".join(parts) + "\n" + end + tail)
+    print(f"updated {readme}")
+
+
+if __name__ == "__main__":
+    main()
