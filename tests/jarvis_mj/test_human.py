@@ -69,7 +69,7 @@ def test_board_stays_in_the_hand_through_the_weld() -> None:
 
 def test_drift_moves_the_hand_by_its_amplitude() -> None:
     b = HumanBehaviour(drift_amplitude_m=(0.0, 0.03, 0.0), drift_period_s=2.0)
-    _, script, data = _run(b, 1.5 + 0.5)  # a quarter period after the reach ends
+    _, _script, data = _run(b, 1.5 + 0.5)  # a quarter period after the reach ends
     assert data.site("human/hand").xpos[1] - b.offer_hand_pos[1] == pytest.approx(0.03, abs=0.008)
 
 

@@ -60,7 +60,7 @@ def test_depth_at_a_box_edge(analytic) -> None:  # type: ignore[no-untyped-def]
     u_edge = k.cx + k.fx * BOX_X / BOX_Z
     v = int(k.cy - 60)  # a row inside the box's vertical extent
     u_back = k.cx + k.fx * BOX_X / (BOX_Z + 0.01)
-    left, right = int(math.floor(u_back - 1.5)), int(math.ceil(u_edge + 1.5))
+    left, right = math.floor(u_back - 1.5), math.ceil(u_edge + 1.5)
     assert abs(frame.depth_m[v, right] - BOX_Z) < 1e-3
     assert abs(frame.depth_m[v, left] - WALL_Z) < 1e-3
 
