@@ -68,8 +68,6 @@ def _parser() -> argparse.ArgumentParser:
 def _episode(args: argparse.Namespace) -> int:
     from jarvis_mj.episode import build_episode
 
-    if args.spawn and args.rrd is None:
-        pass
     episode = build_episode(args.scenario, args.seed)
     observer = None
     if args.rrd is not None or args.spawn:

@@ -195,6 +195,7 @@ class Episode:
         """Run to an outcome or the time limit; the result is scored from ground truth."""
         wall0 = time.perf_counter()
         m, d = self.model, self.data
+        self.scorer.spec = self.spec  # the spec may have been replaced after building
         if observer is not None:
             observer.on_start(self)
         step = 0

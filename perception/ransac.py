@@ -3,9 +3,10 @@
 The paper fits a plane with RANSAC (PCL) and keeps its inliers. Made exact here:
 
 * minimal samples (point triplets) are drawn a batch at a time from the caller's seeded
-  generator and their planes computed with one vectorised cross product per batch;
+  generator and their planes computed with one vectorised cross product per batch
+  (written per coordinate on a (3, N) view: ``np.cross`` costs more than the batch);
 * hypotheses are scored a batch at a time with one matrix product per batch
-  (``|P nᵀ + d| < threshold`` over an ``(N, batch)`` array), on an evenly strided
+  (``|N Pᵀ + d| < threshold`` over a ``(batch, S)`` array), on an evenly strided
   subset of at most ``score_points`` points (departure: preemptive scoring; 512 points
   estimate an inlier ratio to ±2 %, and the final inliers are counted on all points);
 * adaptive termination: after each batch, stop once
@@ -13,7 +14,10 @@ The paper fits a plane with RANSAC (PCL) and keeps its inliers. Made exact here:
   best inlier ratio so far (the standard Fischler–Bolles bound);
 * the best hypothesis' inliers are refit by total least squares (the smallest
   eigenvector of their 3×3 scatter matrix, which equals the last right-singular vector
-  of the centred points' SVD) and the inliers recomputed once with the refit plane.
+  of the centred points' SVD) and the inliers recomputed once with the refit plane. The
+  3×3 eigenproblem is solved in closed form (:func:`_eigh3`, trigonometric eigenvalues,
+  cross-product eigenvectors; ``np.linalg.eigh`` only when the smallest eigenvalue is
+  not separated), which agrees with LAPACK to ~1e-15 and costs a few µs, not ~10.
 """
 
 from __future__ import annotations
@@ -56,6 +60,20 @@ def _dot(a: tuple, b: tuple) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
+def _null_vector(
+    a: float, b: float, c: float, d: float, e: float, f: float, lam: float
+) -> tuple[tuple, float]:
+    """Largest cross product of two rows of [[a b c] [b d e] [c e f]] − λ I (∝ its null
+    vector when λ is a simple eigenvalue) and its squared norm."""
+    r0, r1, r2 = (a - lam, b, c), (b, d - lam, e), (c, e, f - lam)
+    best, best_sq = (0.0, 0.0, 0.0), -1.0
+    for u in (_cross(r0, r1), _cross(r0, r2), _cross(r1, r2)):
+        sq = _dot(u, u)
+        if sq > best_sq:
+            best, best_sq = u, sq
+    return best, best_sq
+
+
 def _eigh3(scatter: np.ndarray) -> np.ndarray | None:
     """Eigenvectors (3, 3) of a symmetric 3×3 matrix, columns by ascending eigenvalue, in
     closed form (trigonometric eigenvalues, eigenvectors from cross products of the rows
@@ -80,21 +98,12 @@ def _eigh3(scatter: np.ndarray) -> np.ndarray | None:
     if not lam_mid - lam_min > 1e-9 * (lam_max - lam_min):
         return None
 
-    def null_vector(lam: float) -> tuple[tuple, float]:
-        r0, r1, r2 = (a - lam, b, c), (b, d - lam, e), (c, e, f - lam)
-        best, best_sq = (0.0, 0.0, 0.0), -1.0
-        for u in (_cross(r0, r1), _cross(r0, r2), _cross(r1, r2)):
-            sq = _dot(u, u)
-            if sq > best_sq:
-                best, best_sq = u, sq
-        return best, best_sq
-
-    n, n_sq = null_vector(lam_min)
+    n, n_sq = _null_vector(a, b, c, d, e, f, lam_min)
     if not n_sq > 0.0:
         return None
     s = 1.0 / math.sqrt(n_sq)
     n = (n[0] * s, n[1] * s, n[2] * s)
-    u, _ = null_vector(lam_max)
+    u, _ = _null_vector(a, b, c, d, e, f, lam_max)
     k = _dot(u, n)  # Gram–Schmidt against n (exact when λ_max ≈ λ_mid leaves u arbitrary)
     u = (u[0] - k * n[0], u[1] - k * n[1], u[2] - k * n[2])
     u_sq = _dot(u, u)
@@ -149,7 +158,10 @@ def fit_plane_trimmed(
     """
     centroid, vecs = principal_axes(points)
     for _ in range(iterations):
-        r = np.abs((points - centroid) @ vecs[:, 0])
+        normal = vecs[:, 0]
+        r = points @ normal
+        r -= float(centroid @ normal)
+        np.abs(r, out=r)
         keep = r <= k_sigma * 1.4826 * _median(r) + 1e-9
         kept = int(np.count_nonzero(keep))
         if kept < 3 or kept == keep.shape[0]:
@@ -164,8 +176,8 @@ def _required_iterations(inlier_ratio: float, confidence: float) -> float:
     if w3 >= 1.0:
         return 1.0
     if w3 <= 0.0:
-        return np.inf
-    return float(np.log(1.0 - confidence) / np.log(1.0 - w3))
+        return math.inf
+    return math.log(1.0 - confidence) / math.log(1.0 - w3)
 
 
 def fit_plane_ransac(
@@ -204,8 +216,7 @@ def fit_plane_ransac(
     scored = 0
     while scored < max_iterations:
         m = min(batch_size, max_iterations - scored)
-        # uniform indices in [0, n): one float draw is ~10× cheaper than rng.integers
-        idx = (rng.random(3 * m) * n).astype(np.intp)
+        idx = rng.integers(0, n, size=(3, m)).reshape(-1)  # rows: a, b, c of each triplet
         g = cols[:, idx]  # (3, 3m): coordinates of the triplets' points
         a = g[:, :m]
         u = g[:, m : 2 * m] - a

@@ -14,11 +14,11 @@ from jarvis_mj.errors import ConfigError
 
 @pytest.fixture(scope="module")
 def nominal_record() -> dict:
-    return run_episode("nominal", 3).to_dict()
+    return run_episode("nominal", 1002).to_dict()
 
 
 def test_same_scenario_and_seed_give_the_same_record(nominal_record: dict) -> None:
-    again = run_episode("nominal", 3).to_dict()
+    again = run_episode("nominal", 1002).to_dict()
     for k in ("wall_s", "perception_ms", "ik_ms"):
         nominal_record = {**nominal_record, k: None}
         again[k] = None

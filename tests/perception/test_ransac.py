@@ -72,3 +72,31 @@ def test_largest_component() -> None:
     mask = largest_component(rows, cols, (10, 10), keep)
     assert mask.tolist() == [False, False, False, True, True, True, True]
     assert not largest_component(rows, cols, (10, 10), np.zeros(7, bool)).any()
+
+
+def test_closed_form_eigh_matches_lapack() -> None:
+    from perception.ransac import _eigh3, principal_axes
+
+    rng = np.random.default_rng(3)
+    for i in range(3000):
+        if i % 2:
+            q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+            scale = 10 ** rng.uniform(-6, 1)
+            evals = np.array([1e-5, 0.3, 0.3 + rng.uniform(0, 1e-3)]) * scale  # plane-like
+            a = q @ np.diag(evals) @ q.T
+        else:
+            m = rng.normal(size=(3, 3))
+            a = m @ m.T
+        vecs = _eigh3(a)
+        _, ref = np.linalg.eigh(a)
+        if vecs is None:
+            continue
+        assert np.allclose(vecs.T @ vecs, np.eye(3), atol=1e-9)
+        assert np.linalg.det(vecs) > 0.999
+        assert abs(vecs[:, 0] @ ref[:, 0]) > 1 - 1e-9  # the normal
+    # exactly degenerate inputs fall back to LAPACK instead of returning garbage
+    assert _eigh3(np.zeros((3, 3))) is None
+    assert _eigh3(np.eye(3)) is None
+    line = np.column_stack([np.linspace(0, 1, 20), np.zeros(20), np.zeros(20)])
+    centroid, vecs = principal_axes(line)
+    assert np.allclose(centroid, [0.5, 0, 0]) and np.allclose(vecs.T @ vecs, np.eye(3))
