@@ -51,7 +51,7 @@ class HumanBehaviour:
     board_roll_rad: float = 0.0
     board_pitch_rad: float = 0.0
     start_delay_s: float = 0.2
-    reach_duration_s: float = 1.2
+    reach_duration_s: float = 1.6
     retract_distance_m: float = 0.22
     drift_amplitude_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     drift_period_s: float = 6.0

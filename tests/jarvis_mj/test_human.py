@@ -40,7 +40,7 @@ def _run(behaviour: HumanBehaviour, seconds: float) -> tuple[float, HumanScript,
 
 
 def test_arm_follows_its_script_within_1cm() -> None:
-    worst, script, data = _run(HumanBehaviour(), 2.0)
+    worst, script, data = _run(HumanBehaviour(), 2.4)
     assert worst < 0.01
     assert script.phase is HumanPhase.OFFERING
     np.testing.assert_allclose(
@@ -50,11 +50,11 @@ def test_arm_follows_its_script_within_1cm() -> None:
 
 def test_offer_puts_hand_closer_to_robot_than_elbow_and_withhold_the_elbow() -> None:
     robot = np.array([0.0, 0.0, 0.75])
-    _, _, data = _run(HumanBehaviour(), 1.6)
+    _, _, data = _run(HumanBehaviour(), 2.0)
     d_hand = np.linalg.norm(data.site("human/hand").xpos - robot)
     d_elbow = np.linalg.norm(data.site("human/elbow").xpos - robot)
     assert d_hand < d_elbow
-    _, script, data = _run(HumanBehaviour(withhold=True), 1.6)
+    _, script, data = _run(HumanBehaviour(withhold=True), 2.0)
     assert script.phase is HumanPhase.WITHHOLDING
     d_hand = np.linalg.norm(data.site("human/hand").xpos - robot)
     d_elbow = np.linalg.norm(data.site("human/elbow").xpos - robot)
@@ -69,7 +69,7 @@ def test_board_stays_in_the_hand_through_the_weld() -> None:
 
 def test_drift_moves_the_hand_by_its_amplitude() -> None:
     b = HumanBehaviour(drift_amplitude_m=(0.0, 0.03, 0.0), drift_period_s=2.0)
-    _, _script, data = _run(b, 1.5 + 0.5)  # a quarter period after the reach ends
+    _, _script, data = _run(b, 1.8 + 0.5)  # a quarter period after the reach ends
     assert data.site("human/hand").xpos[1] - b.offer_hand_pos[1] == pytest.approx(0.03, abs=0.008)
 
 
@@ -77,7 +77,7 @@ def test_withdraw_triggers_on_gripper_proximity_and_returns() -> None:
     model = build_physics().compile()
     script = HumanScript(model, HumanBehaviour(withdraw=True, withdraw_hold_s=0.2))
     t = 0.0
-    while t < 1.6:
+    while t < 2.0:
         script.targets(t, gripper_to_board_m=1.0)
         t += 0.01
     assert script.phase is HumanPhase.OFFERING
