@@ -90,7 +90,7 @@ class BoardConfig:
 class RobotConfig:
     """Where the UR5e stands: base position [m] in world and yaw [rad] about world z."""
 
-    base_pos: tuple[float, float, float] = (0.0, 0.0, 0.75)
+    base_pos: tuple[float, float, float] = (-0.15, 0.0, 0.75)
     base_yaw_rad: float = 0.0
 
     def __post_init__(self) -> None:

@@ -196,9 +196,12 @@ class Scorer:
         v = hand - elbow
         z = v - (v @ normal) * normal
         z /= np.linalg.norm(z)
-        # Far beyond any board along the in-plane elbow->hand line: the nearest board point is
-        # the far edge point on that line (what the paper's extended vector is meant to find).
-        query = hand + 0.5 * z
+        # The paper's extended point elbow + 1.5 (hand - elbow), moved out to just beyond the
+        # board's far extent when the board is longer than that (the documented rule of
+        # perception.grasp), then projected onto the true board plane.
+        along = (pts - hand) @ z
+        reach = max(0.5 * float(v @ z), float(along.max()) + 0.01)
+        query = hand + reach * z
         query = query - ((query - pts[0]) @ normal) * normal
         edge = pts[np.argmin(np.linalg.norm(pts - query, axis=1))]
         depth = float(getattr(self.controller.config, "insertion_depth_m", 0.02))

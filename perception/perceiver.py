@@ -73,6 +73,8 @@ class PerceptionConfig:
     ransac_confidence: float = 0.99
     ransac_batch_size: int = 32
     ransac_score_points: int = 512
+    ransac_refine_rounds: int = 3
+    """Rounds of re-selecting the inliers with the refined plane (0 turns it off)."""
     """Hypotheses are scored on an evenly strided subset of at most this many points."""
     min_plane_inliers: int = 30
     """Fewer plane inliers (or a largest connected component smaller than this) is NO_PLANE."""
@@ -145,6 +147,7 @@ class PerceptionConfig:
             ("ransac_max_iterations", 1),
             ("ransac_batch_size", 1),
             ("ransac_score_points", 3),
+            ("ransac_refine_rounds", 0),
             ("min_plane_inliers", 3),
             ("min_target_points", 3),
             ("skeleton_max_burst_frames", 0),
@@ -288,6 +291,17 @@ class Perceiver:
             lap("segment")
             return done(Status.NO_PLANE, **common)
         normal, offset, in_plane = fit_plane_trimmed(target)
+        # Local optimisation (as in LO-RANSAC): a hypothesis from three noisy points is tilted
+        # enough to leave the far part of a 10 cm board outside the slab. Re-select the
+        # inliers with the refined plane and keep the larger board while it grows.
+        for _ in range(cfg.ransac_refine_rounds):
+            again = np.abs(cloud.points @ normal + offset) < cfg.ransac_threshold_m
+            grown = largest_component(cloud.rows, cloud.cols, cloud.shape, again)
+            n_grown = int(np.count_nonzero(grown))
+            if n_grown <= target.shape[0]:
+                break
+            target = cloud.points[grown]
+            normal, offset, in_plane = fit_plane_trimmed(target)
         common["target_points"] = target
         extent = planar_extent(target, in_plane)
         lap("segment")

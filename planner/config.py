@@ -51,6 +51,9 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "perception_timeout_s": (0.0, 10.0, False),
     "obstacle_memory_s": (0.0, 30.0, True),
     "withdraw_distance_m": (0.01, 1.0, True),
+    "offer_settle_s": (0.0, 5.0, True),
+    "offer_settle_m": (0.001, 0.5, True),
+    "retry_after_s": (0.0, 60.0, True),
     "close_min_s": (0.0, 5.0, True),
     "close_timeout_s": (0.0, 10.0, False),
     "gripper_still_rad_s": (0.0, 10.0, False),
@@ -103,6 +106,12 @@ class ControllerConfig:
         obstacle_memory_s: the last perceived obstacle is kept this long without news [s].
         withdraw_distance_m: latched grasp abandoned when the perceived grasp or the hand moves
             this far from where it was latched [m].
+        offer_settle_s, offer_settle_m: APPROACH starts only once the perceived grasp has
+            stayed within ``offer_settle_m`` [m] for ``offer_settle_s`` [s] (the person has
+            finished reaching out; 0 s turns the check off).
+        retry_after_s: a target given up as unreachable is tried again after this long [s].
+        max_retries: how many times such a target is retried before the controller waits for
+            the offer to change (move by more than 5 cm).
         close_min_s, close_timeout_s: CLOSE lasts at least / at most this long [s].
         gripper_still_rad_s: the driver joint counts as stopped below this speed [rad/s].
         gripper_open_rad: the driver joint counts as open below this angle [rad].
@@ -150,6 +159,10 @@ class ControllerConfig:
     perception_timeout_s: float = 0.5
     obstacle_memory_s: float = 1.0
     withdraw_distance_m: float = 0.15
+    offer_settle_s: float = 0.3
+    offer_settle_m: float = 0.02
+    retry_after_s: float = 2.0
+    max_retries: int = 2
     close_min_s: float = 0.3
     close_timeout_s: float = 2.0
     gripper_still_rad_s: float = 0.05
@@ -161,8 +174,8 @@ class ControllerConfig:
     unreachable_timeout_s: float = 1.5
     progress_epsilon_m: float = 0.01
     resync_threshold_rad: float = 0.2
-    hold_position_m: tuple[float, float, float] = (0.45, 0.0, 1.05)
-    ready_position_m: tuple[float, float, float] = (0.42, 0.0, 1.10)
+    hold_position_m: tuple[float, float, float] = (0.38, -0.12, 1.15)
+    ready_position_m: tuple[float, float, float] = (0.40, -0.17, 1.20)
     gripper_open_ctrl: float = 0.0
     gripper_closed_ctrl: float = 255.0
     use_hand_sphere: bool = True
@@ -180,6 +193,14 @@ class ControllerConfig:
                 raise PlannerError(f"{name} must be in {bracket}{lo}, {hi}]; got {v!r}")
         for name in ("hold_position_m", "ready_position_m"):
             object.__setattr__(self, name, _vec3(name, getattr(self, name)))
+        if (
+            isinstance(self.max_retries, bool)
+            or not isinstance(self.max_retries, int)
+            or not (0 <= self.max_retries <= 100)
+        ):
+            raise PlannerError(
+                f"max_retries must be an integer in [0, 100]; got {self.max_retries!r}"
+            )
         if not isinstance(self.use_hand_sphere, bool):
             raise PlannerError(f"use_hand_sphere must be a bool; got {self.use_hand_sphere!r}")
         if self.near_human_tcp_speed_m_s > self.max_tcp_speed_m_s:

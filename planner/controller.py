@@ -8,6 +8,7 @@ every transition carries a named reason (``Command.reason``).
 
 from __future__ import annotations
 
+import collections
 import math
 import time
 
@@ -114,6 +115,8 @@ class HandoffController:
     def _compute_ready(self, seed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cfg, ik = self.config, self.ik
         ik.set_posture(seed)
+        # The seed only picks the IK branch: a weak pull toward it, whatever posture_cost is.
+        ik.posture_task.set_cost(min(cfg.posture_cost, 1e-3))
         # A grasp frame whose TCP points along +x with fingers closing along z.
         grasp_rot = np.column_stack([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
         ik.update(seed)
@@ -124,6 +127,7 @@ class HandoffController:
             ik.update(q)
             p, r = ik.tcp_pose()
             if np.linalg.norm(p - goal) < 1e-4 and angle_between(r, rot) < 1e-3:
+                ik.posture_task.set_cost(cfg.posture_cost)
                 return q, rot
             q, _ = ik.step(q, goal, rot, 2.0, 4.0, 0.02)
         raise PlannerError(f"ready_position_m {cfg.ready_position_m} is not reachable by IK")
@@ -146,6 +150,9 @@ class HandoffController:
         self._latch_hand: np.ndarray | None = None
         self._latch_hand_dist: float | None = None
         self._rejected: np.ndarray | None = None
+        self._rejected_t = -math.inf
+        self._retries = 0
+        self._offer_track: collections.deque[tuple[float, np.ndarray]] = collections.deque()
         self._prev_driver: float | None = None
         self._best_err, self._best_t = math.inf, 0.0
         self._goal_p = np.array(self.config.ready_position_m)
@@ -253,6 +260,10 @@ class HandoffController:
             if result.ok and result.grasp is not None:
                 self._offer, self._last_offer_t = result.grasp, t
                 self._filter.update(result.grasp.position, result.grasp.rotation, cfg.dt_s)
+                track = self._offer_track
+                track.append((t, np.array(result.grasp.position)))
+                while track and track[0][0] < t - cfg.offer_settle_s:
+                    track.popleft()
         if t - self._last_obstacle_t > cfg.obstacle_memory_s:
             obs.park_forearm(data)
             obs.park_hand(data)
@@ -261,11 +272,26 @@ class HandoffController:
             if not self._filter.latched:
                 self._filter.reset()
 
-    def _offer_available(self) -> bool:
+    def _offer_settled(self) -> bool:
+        """The offer has held still: the perceived grasp stayed within ``offer_settle_m``
+        of its latest position for ``offer_settle_s`` (the person finished reaching out)."""
+        track, cfg = self._offer_track, self.config
+        if not track or track[-1][0] - track[0][0] < 0.8 * cfg.offer_settle_s:
+            return cfg.offer_settle_s == 0.0
+        latest = track[-1][1]
+        return all(float(np.linalg.norm(p - latest)) <= cfg.offer_settle_m for _, p in track)
+
+    def _offer_available(self, t: float) -> bool:
         if self._offer is None or self._withheld or not self._filter.valid:
             return False
+        if not self._offer_settled():
+            return False
         if self._rejected is not None and self._filter.position is not None:
-            return bool(np.linalg.norm(self._filter.position - self._rejected) > 0.05)
+            if np.linalg.norm(self._filter.position - self._rejected) > 0.05:
+                self._rejected, self._retries = None, 0  # a new target
+                return True
+            cfg = self.config
+            return self._retries < cfg.max_retries and t - self._rejected_t > cfg.retry_after_s
         return True
 
     # --- state machine ----------------------------------------------------------------------
@@ -277,7 +303,10 @@ class HandoffController:
     def _back_off(self, reason: str, t: float, tcp_p: np.ndarray) -> None:
         came_from = self.phase
         if reason == "unreachable" and self._filter.position is not None:
+            if self._rejected is not None:
+                self._retries += 1
             self._rejected = self._filter.position.copy()
+            self._rejected_t = t
         self._waypoint = None
         if came_from in _CONTACT and self._filter.rotation is not None:
             self._waypoint = tcp_p + self.config.standoff_m * self._filter.rotation[:, 2]
@@ -332,7 +361,7 @@ class HandoffController:
         ph = self.phase
         if ph is Phase.WAIT:
             self._goal_p, self._goal_r = np.array(cfg.ready_position_m), self.ready_rotation
-            if self._offer_available():
+            if self._offer_available(t):
                 self._grasp_pose = None
                 self._enter(Phase.APPROACH, "offer", t)
                 ph = Phase.APPROACH
@@ -442,7 +471,7 @@ class HandoffController:
         if (
             in_phase >= cfg.back_off_min_s
             and driver <= cfg.gripper_open_rad + 0.05
-            and self._offer_available()
+            and self._offer_available(t)
         ):
             self._grasp_pose = None
             self._enter(Phase.APPROACH, "offer", t)

@@ -33,4 +33,6 @@ class RobotNames:
     hand_body: str = "obstacle/hand"
     hand_geom: str = "obstacle/hand_geom"
     bench_geom: str = "bench_top"
-    ik_seed_arm_q_rad: tuple[float, ...] = (-3.1416, -1.5708, 1.5708, -1.5708, -1.5708, 0.0)
+    # A seed on the IK branch whose wrist stays far from the wrist singularity (wrist_2 ~ 1.8
+    # rad at the ready and grasp poses; the home-pose branch puts wrist_2 near 0.5 rad).
+    ik_seed_arm_q_rad: tuple[float, ...] = (-0.123, -1.384, -1.785, 3.169, -1.694, -1.571)

@@ -52,13 +52,16 @@
             <joint name="wrist_pronation" axis="0 0 1" range="-1.6 1.6"/>
             <joint name="wrist_flexion" axis="0 -1 0" range="-1.2 1.2"/>
             <joint name="wrist_deviation" axis="1 0 0" range="-0.5 0.5"/>
-            <geom name="palm_geom" class="collision" type="box" size="0.016 0.042 0.04"
-              pos="0 0 -0.045"/>
+            <!-- A handshake-oriented pinch: the palm's broad faces look sideways (+-y), the
+                 thumb rests on the board and the fingers curl under it, so no large hand
+                 surface lies parallel to the board. -->
+            <geom name="palm_geom" class="collision" type="box" size="0.035 0.013 0.034"
+              pos="0 0 -0.038"/>
             <geom name="thumb_geom" class="collision" type="capsule" size="0.009"
               fromto="0.014 -0.02 -0.07 0.011 -0.015 -0.093"/>
             <geom name="fingers_geom" class="collision" type="capsule" size="0.009"
               fromto="-0.012 -0.03 -0.092 -0.012 0.03 -0.092"/>
-            <site name="hand" pos="0 0 -0.045"/>
+            <site name="hand" pos="0 0 -0.038"/>
             <site name="grip" pos="0 0 -0.092"/>
           </body>
         </body>

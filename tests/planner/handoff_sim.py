@@ -58,6 +58,9 @@ def withheld() -> PerceptionResult:
 
 
 def make_controller(config: ControllerConfig | None = None) -> HandoffController:
+    """A controller on the default planning model. The tests' offers are static from t = 0,
+    so by default they skip the wait for the offer to settle (tested on its own)."""
+    config = config or ControllerConfig(offer_settle_s=0.0)
     return HandoffController(build_planning_model(SceneConfig()), config)
 
 

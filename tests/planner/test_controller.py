@@ -12,7 +12,7 @@ from handoff_sim import (
     withheld,
 )
 
-from planner import Phase, PlannerError, tcp_speed_cap
+from planner import ControllerConfig, Phase, PlannerError, tcp_speed_cap
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +85,7 @@ def test_unreachable_target_named_and_bounded() -> None:
     c = make_controller()
     loop = KinematicLoop(c)
     far = offer(grasp=np.array([2.6, 0.0, 1.1]))
-    tr = loop.run(lambda t, lp: far, 8.0)
+    tr = loop.run(lambda t, lp: far, 25.0)
     assert "BACK_OFF" in tr.phases()
     assert tr.commands[tr.first("BACK_OFF")].reason == "unreachable"
     q = np.array([cmd.arm_q_target for cmd in tr.commands])
@@ -94,7 +94,23 @@ def test_unreachable_target_named_and_bounded() -> None:
     assert np.all(
         np.abs(np.diff(q, axis=0)) <= c.config.joint_velocity_limit_rad_s * c.config.dt_s + 1e-6
     )
-    assert tr.commands[-1].phase in (Phase.BACK_OFF, Phase.WAIT)  # the same offer is not retried
+    # The same offer is retried at most max_retries times, then not again.
+    assert tr.commands[-1].phase in (Phase.BACK_OFF, Phase.WAIT)
+    attempts = tr.phases().count("APPROACH")
+    assert 1 < attempts <= 1 + c.config.max_retries
+
+
+def test_approach_waits_for_the_offer_to_settle() -> None:
+    """While the person is still reaching out, the robot waits; it moves once the offer holds."""
+    c = make_controller(ControllerConfig())
+    loop = KinematicLoop(c)
+    moving = np.array([0.0, 0.0, 0.3])  # [m/s]: the board still rising
+    tr = loop.run(lambda t, lp: offer(grasp=NOMINAL_GRASP + moving * min(t, 1.0)), 1.6)
+    start = tr.times[tr.first("APPROACH")]
+    cfg = c.config
+    # Settled once the last offer_settle_s of offers lie within offer_settle_m of the latest.
+    earliest = 1.0 + cfg.offer_settle_s - cfg.offer_settle_m / moving[2] - 2 * cfg.dt_s
+    assert earliest <= start <= 1.0 + cfg.offer_settle_s + 0.05
 
 
 def test_wait_without_offer_and_with_mine() -> None:

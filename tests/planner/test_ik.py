@@ -65,7 +65,7 @@ def test_broadphase_matches_unfiltered() -> None:
         ik.configuration.data, p + np.array([0.08, -0.2, 0]), p + np.array([0.08, 0.2, 0]), 0.05
     )
     c.obstacles.set_hand(ik.configuration.data, p + np.array([0.1, 0.0, 0.05]), 0.06)
-    ik.update(c.ready_q + 0.3)
+    ik.update(c.ready_q + 0.1)  # a nearby configuration, with pairs in detection range
     for lim in (ik.obstacle_limit, ik.bench_limit):
         fast = lim.compute_qp_inequalities(ik.configuration, 0.01)
         lim.broadphase = False
