@@ -327,7 +327,16 @@ def build_physics(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     robot_frame = root.worldbody.add_frame(
         pos=list(cfg.robot.base_pos), quat=_yaw_quat(cfg.robot.base_yaw_rad)
     )
-    root.attach(robot_spec(), prefix=names.robot_prefix, frame=robot_frame)
+    robot = robot_spec()
+    # The UR controller compensates gravity with its own dynamic model; the Menagerie servos
+    # do not, and sag about 2 cm at the handover pose. Gravity compensation through the arm's
+    # actuators (within their force limits) stands in for the real controller's.
+    for body in robot.bodies:
+        body.gravcomp = 1.0
+    for joint in robot.joints:
+        if not joint.name.startswith("gripper/"):
+            joint.actgravcomp = True
+    root.attach(robot, prefix=names.robot_prefix, frame=robot_frame)
 
     human = mujoco.MjSpec.from_file(str(human_xml()))
     human_frame = root.worldbody.add_frame(

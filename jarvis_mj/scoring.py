@@ -294,7 +294,9 @@ class Scorer:
     def on_cycle(self, command: Any, result: Any) -> None:
         self.cycles += 1
         phase = command.phase.name
-        if phase == "CLOSE" and self.phase != "CLOSE" and self.grasp_error is None:
+        # Where the gripper actually closed: measured when CLOSE ends (the arm has caught up
+        # with its command and the fingers are on the board).
+        if self.phase == "CLOSE" and phase != "CLOSE" and self.grasp_error is None:
             self.grasp_error = float(
                 np.linalg.norm(self.d.site_xpos[self.pinch] - self.ideal_tcp())
             )

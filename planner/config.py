@@ -104,8 +104,8 @@ class ControllerConfig:
         grasp_tolerance_m, grasp_tolerance_deg: "reached" for the grasp pose [m], [deg].
         perception_timeout_s: no valid perception this long in APPROACH/GRASP → BACK_OFF [s].
         obstacle_memory_s: the last perceived obstacle is kept this long without news [s].
-        withdraw_distance_m: latched grasp abandoned when the perceived grasp or the hand moves
-            this far from where it was latched [m].
+        withdraw_distance_m: latched grasp abandoned when the perceived grasp moves this far
+            (or the tracked hand twice this far) from where it was latched [m].
         offer_settle_s, offer_settle_m: APPROACH starts only once the perceived grasp has
             stayed within ``offer_settle_m`` [m] for ``offer_settle_s`` [s] (the person has
             finished reaching out; 0 s turns the check off).
@@ -158,7 +158,7 @@ class ControllerConfig:
     grasp_tolerance_deg: float = 2.0
     perception_timeout_s: float = 0.5
     obstacle_memory_s: float = 1.0
-    withdraw_distance_m: float = 0.15
+    withdraw_distance_m: float = 0.06
     offer_settle_s: float = 0.3
     offer_settle_m: float = 0.02
     retry_after_s: float = 2.0

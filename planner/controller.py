@@ -214,7 +214,11 @@ class HandoffController:
             self._q_cmd,
             self._goal_p,
             self._goal_r,
-            tcp_speed_cap(clearance, cfg),
+            # Speed-and-separation monitoring caps motion near the person; backing off only
+            # adds separation, so it runs at the full speed.
+            cfg.max_tcp_speed_m_s
+            if self.phase is Phase.BACK_OFF
+            else tcp_speed_cap(clearance, cfg),
             cfg.max_tcp_angular_speed_rad_s,
             cfg.dt_s,
         )
@@ -302,6 +306,10 @@ class HandoffController:
 
     def _back_off(self, reason: str, t: float, tcp_p: np.ndarray) -> None:
         came_from = self.phase
+        if reason == "release_timeout" and self._filter.position is not None:
+            # The person would not let go: leave this offer alone until it changes.
+            self._rejected, self._rejected_t = self._filter.position.copy(), t
+            self._retries = self.config.max_retries
         if reason == "unreachable" and self._filter.position is not None:
             if self._rejected is not None:
                 self._retries += 1
@@ -398,8 +406,9 @@ class HandoffController:
                 > cfg.withdraw_distance_m
             )
             if self._hand is not None and self._latch_hand is not None:
+                # The tracked hand is far noisier than the board's edge: twice the distance.
                 moved = moved or bool(
-                    np.linalg.norm(self._hand - self._latch_hand) > cfg.withdraw_distance_m
+                    np.linalg.norm(self._hand - self._latch_hand) > 2 * cfg.withdraw_distance_m
                 )
             if moved:
                 return self._back_off("withdrawn", t, tcp_p)

@@ -25,11 +25,6 @@ def test_same_scenario_and_seed_give_the_same_record(nominal_record: dict) -> No
     assert again == nominal_record
 
 
-@pytest.mark.xfail(
-    reason="the grasp often stalls short of the edge: the perceived hand sphere and the fingers "
-    "need more room than the default grip leaves (issue 5 note)",
-    strict=False,
-)
 def test_nominal_episode_hands_over(nominal_record: dict) -> None:
     r = nominal_record
     assert r["outcome"] == "success", r

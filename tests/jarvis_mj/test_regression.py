@@ -10,11 +10,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import pytest
-
 from jarvis_mj.evaluate import format_table, run_batch, summarize
 
-EPISODES = int(os.environ.get("JARVIS_REGRESSION_EPISODES", "6"))
+EPISODES = int(os.environ.get("JARVIS_REGRESSION_EPISODES", "8"))
 THRESHOLDS = {
     "nominal": 0.95,
     "tilted": 0.90,
@@ -28,11 +26,6 @@ THRESHOLDS = {
 }
 
 
-@pytest.mark.xfail(
-    reason="measured success rates are still below the issue-5 thresholds (stalls in WAIT after "
-    "a back-off, missed first grasps); the table is printed and the test turns green when fixed",
-    strict=False,
-)
 def test_success_rates(tmp_path: Path) -> None:
     records = run_batch(
         list(THRESHOLDS), EPISODES, tmp_path / "regression.jsonl", workers=2, seed=1000,
