@@ -12,13 +12,13 @@ from jarvis_mj.errors import ConfigError
 from jarvis_mj.scene import (
     BoardConfig,
     CameraConfig,
-    PlanningNames,
     SceneConfig,
     SceneNames,
     build_physics,
     build_planning_model,
 )
 from models import scene_xml
+from planner import RobotNames
 
 SCENES = {
     "default": SceneConfig(),
@@ -57,7 +57,7 @@ def test_planning_model_steps_without_warnings() -> None:
     model = build_planning_model()
     data = _step_random(model)
     assert all(w.number == 0 for w in data.warning)
-    pn = PlanningNames()
+    pn = RobotNames()
     for geom in (pn.forearm_geom, pn.hand_geom):
         g = model.geom(geom)
         # mink's CollisionAvoidanceLimit drops pairs that could not collide.

@@ -170,7 +170,7 @@ def test_hand_withdrawn_during_grasp_backs_off() -> None:
 
 def test_target_follows_drift_then_latches() -> None:
     loop = KinematicLoop(make_controller())
-    drift = np.array([0.0, 0.05, 0.0])  # [m/s]
+    drift = np.array([0.0, 0.02, 0.0])  # [m/s]: slow, like the drift scenario
     tr = loop.run(
         lambda t, lp: offer(grasp=NOMINAL_GRASP + drift * t),
         4.0,
