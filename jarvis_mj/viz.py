@@ -60,15 +60,31 @@ _METRICS = {
 _PERCEPTION_ENTITIES = ("aoi", "aoi_points", "target_points", "forearm", "hand_sphere", "grasp")
 
 
-def blueprint() -> rrb.Blueprint:
+def blueprint(play_state: str | None = None) -> rrb.Blueprint:
     """The viewer layout for debugging a handoff.
 
     A large 3D view of ``world`` on the left; on the right, the depth image (``world/camera``),
-    the ``metrics/**`` time series and the ``events`` log, stacked.
+    the ``metrics/**`` time series and the ``events`` log, stacked. ``play_state`` ("paused",
+    "playing", "following") sets the time panel; None leaves the viewer's default.
     """
+    panels = (
+        []
+        if play_state is None
+        else [rrb.TimePanel(timeline=TIMELINE, play_state=play_state, state="collapsed")]
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin=WORLD, name="cell"),
+            rrb.Spatial3DView(
+                origin=WORLD,
+                name="cell",
+                # The depth image has its own view; in 3D it would bury the AoI, the board
+                # segment and the grasp frame under a million points.
+                contents=[f"+ {WORLD}/**", f"- {WORLD}/camera/depth"],
+                # Start looking at the handover zone from beside the robot.
+                eye_controls=rrb.EyeControls3D(
+                    position=[-0.05, -1.0, 1.55], look_target=[0.5, 0.05, 1.0], eye_up=[0, 0, 1]
+                ),
+            ),
             rrb.Vertical(
                 rrb.Spatial2DView(origin=f"{WORLD}/camera", name="depth camera"),
                 rrb.TimeSeriesView(origin="metrics", name="metrics"),
@@ -77,6 +93,7 @@ def blueprint() -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
+        *panels,
         collapse_panels=True,
     )
 
@@ -149,6 +166,7 @@ class Recorder:
         spawn: bool = False,
         application_id: str = "jarvis_mj",
         *,
+        play_state: str | None = None,
         depth_every: int = 3,
         depth_stride: int = 2,
         pose_batch: int = 15,
@@ -172,9 +190,9 @@ class Recorder:
             sinks.append(rr.FileSink(str(self.rrd_path)))
         self._has_sinks = bool(sinks)
         if sinks:
-            self.recording.set_sinks(*sinks, default_blueprint=blueprint())
+            self.recording.set_sinks(*sinks, default_blueprint=blueprint(play_state))
         else:
-            self.recording.send_blueprint(blueprint())
+            self.recording.send_blueprint(blueprint(play_state))
         self._cycle = 0
         self._tcp_path: list[np.ndarray] = []
         self._pose_t: list[float] = []

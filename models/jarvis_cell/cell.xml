@@ -32,8 +32,10 @@
     <light name="fill" pos="1.5 1.0 2.4" dir="-0.4 -0.3 -1" diffuse="0.3 0.3 0.3"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="floor" group="0"/>
     <body name="bench" pos="0.25 0 0" childclass="cell">
-      <geom name="bench_top" class="collision" type="box" size="0.6 0.6 0.02" pos="0 0 0.73"
+      <geom name="bench_top_visual" class="visual" type="box" size="0.6 0.6 0.02" pos="0 0 0.73"
         material="bench_top"/>
+      <geom name="bench_top" class="collision" type="box" size="0.6 0.6 0.02" pos="0 0 0.73"
+        group="3" material="bench_top"/>
       <geom name="bench_leg_0" class="visual" type="box" size="0.03 0.03 0.355" pos="0.55 0.55 0.355"
         material="bench_leg"/>
       <geom name="bench_leg_1" class="visual" type="box" size="0.03 0.03 0.355" pos="-0.55 0.55 0.355"
