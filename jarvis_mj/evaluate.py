@@ -7,18 +7,18 @@ interval, failure-mode counts, time to handover, worst clearance and latency per
 
 from __future__ import annotations
 
-import concurrent.futures as cf
+import functools
 import json
 import math
-import multiprocessing as mp
 import os
 import traceback
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from jarvis_mj.errors import ConfigError
+from jarvis_mj.executors import execute
 from jarvis_mj.scenario import load_scenario
 from jarvis_mj.scoring import OUTCOMES
 
@@ -99,10 +99,13 @@ def run_batch(
     progress: bool = True,
     on_record: Any = None,
     record_failures: Path | None = None,
+    executor: str = "process",
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``episodes`` seeds (``seed``, ``seed + 1``, ...) of each scenario.
 
-    Each finished episode is appended to ``json_path`` at once. Returns all records of this
+    Each finished episode is appended to ``json_path`` at once, whichever executor
+    (``jarvis_mj.executors``: "process" pool or "ray") ran it. Returns all records of this
     batch (including those found in the file when resuming).
     """
     if episodes < 1:
@@ -129,7 +132,11 @@ def run_batch(
 
         bar = tqdm(total=len(todo), desc="episodes", unit="ep", leave=False)
     with json_path.open("a") as out:
-        for record in _execute(todo, workers, record_failures):
+        run = functools.partial(
+            _run_one, record_failures=None if record_failures is None else str(record_failures)
+        )
+        for job, result in execute(todo, run, workers, executor, address):
+            record = {**result, "_job": job[0]}
             out.write(json.dumps(record, sort_keys=True) + "\n")
             out.flush()
             results.append(record)
@@ -141,32 +148,6 @@ def run_batch(
     if bar is not None:
         bar.close()
     return results
-
-
-def _execute(
-    todo: list[tuple[str, int]], workers: int, record_failures: Path | None = None
-) -> Iterator[dict[str, Any]]:
-    rec = None if record_failures is None else str(record_failures)
-    if workers == 1 or len(todo) <= 1:
-        for job in todo:
-            yield {**_run_one(job, rec), "_job": job[0]}
-        return
-    ctx = mp.get_context("spawn")  # no GL context or MuJoCo state crosses a fork
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = {pool.submit(_run_one, job, rec): job for job in todo}
-        for fut in cf.as_completed(futures):
-            job = futures[fut]
-            try:
-                record = fut.result()
-            except Exception as exc:  # the worker process itself died
-                record = {
-                    "scenario": job[0],
-                    "seed": job[1],
-                    "outcome": "crash",
-                    "success": False,
-                    "reason": f"worker died: {type(exc).__name__}: {exc}",
-                }
-            yield {**record, "_job": job[0]}
 
 
 @dataclass(frozen=True)
