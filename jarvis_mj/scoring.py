@@ -151,6 +151,7 @@ class Scorer:
         self.pad_contact_s = 0.0
         self.both_pads = False
         self.min_clearance = math.inf
+        self.clearance_m = math.inf
         self.grasp_error: float | None = None
         self.hold_start: float | None = None
         self.hold_ref: np.ndarray | None = None
@@ -301,7 +302,8 @@ class Scorer:
                 np.linalg.norm(self.d.site_xpos[self.pinch] - self.ideal_tcp())
             )
         self.phase = phase
-        self.min_clearance = min(self.min_clearance, self._clearance())
+        self.clearance_m = self._clearance()  # this cycle's, for observers too
+        self.min_clearance = min(self.min_clearance, self.clearance_m)
         pts = self._board_points_world()
         self._g2b = float(np.min(np.linalg.norm(pts - self.d.site_xpos[self.pinch], axis=1)))
 

@@ -233,8 +233,6 @@ class Recorder:
         self._pinch = m.site(names.pinch_site).id
         self._forearm = m.geom(names.forearm_geom).id
         self._hand = [m.geom(g).id for g in names.hand_geoms]
-        self._robot_geoms, self._human_geoms = _clearance_geoms(m, names)
-        self._fromto = np.zeros(6)
         self.log_camera_calibration(episode)
         for name, label in _METRICS.items():
             self._log(f"metrics/{name}", rr.SeriesLines(names=[label]), static=True)
@@ -439,7 +437,8 @@ class Recorder:
     ) -> None:
         """Scalars under ``metrics/``; a value that is not finite is skipped."""
         values = {
-            "clearance_m": self._true_clearance(episode),
+            # The scorer's clearance of this cycle (ground truth), capped at its 0.5 m range.
+            "clearance_m": (c if (c := episode.scorer.clearance_m) < 0.5 else math.inf),
             "min_clearance_m": float(getattr(episode.scorer, "min_clearance", math.inf)),
             "perceived_clearance_m": float(command.clearance_m),
             "ik_ms": float(command.ik_ms),
@@ -450,27 +449,6 @@ class Recorder:
         for name, value in values.items():
             if math.isfinite(value):
                 self._log(f"metrics/{name}", rr.Scalars(value))
-
-    def _true_clearance(self, episode: Episode, max_m: float = 0.5) -> float:
-        """Least distance [m] between robot and human collision geoms (inf beyond ``max_m``)."""
-        m, d = episode.model, episode.data
-        best = math.inf
-        for h in self._human_geoms:
-            for r in self._robot_geoms:
-                gap = np.linalg.norm(d.geom_xpos[h] - d.geom_xpos[r])
-                if gap - m.geom_rbound[h] - m.geom_rbound[r] > min(best, max_m):
-                    continue
-                best = min(best, mujoco.mj_geomDistance(m, d, int(r), int(h), max_m, self._fromto))
-        return best if best < max_m else math.inf
-
-
-def _clearance_geoms(model: mujoco.MjModel, names: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Ids of the robot's and the human's collision geoms."""
-    body = [model.body(int(b)).name for b in model.geom_bodyid]
-    collide = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-    robot = [g for g in range(model.ngeom) if collide[g] and body[g].startswith(names.robot_prefix)]
-    human = [g for g in range(model.ngeom) if collide[g] and body[g] in names.human_bodies]
-    return np.array(robot, dtype=int), np.array(human, dtype=int)
 
 
 def _geom_archetype(model: mujoco.MjModel, data: mujoco.MjData, g: int, fill: Any) -> Any:
