@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from jarvis_mj.errors import ConfigError, RenderError
+from jarvis_mj.errors import ConfigError, RenderError, check_ranges
 from jarvis_mj.scene import SceneNames
 from perception import CameraIntrinsics, DepthFrame, Skeleton
 
@@ -52,18 +52,19 @@ class DepthNoise:
     max_range_m: float = 4.0
 
     def __post_init__(self) -> None:
-        for name, lo, hi in (
-            ("sigma_at_1m_m", 0.0, 0.05),
-            ("quantization_at_1m_m", 0.0, 0.05),
-            ("edge_jump_m", 0.001, 1.0),
-            ("edge_dropout", 0.0, 1.0),
-            ("random_dropout", 0.0, 0.9),
-            ("min_range_m", 0.0, 2.0),
-            ("max_range_m", 0.5, 20.0),
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and lo <= v <= hi):
-                raise ConfigError(f"depth_noise.{name} must be in [{lo}, {hi}]; got {v!r}")
+        check_ranges(
+            "depth_noise",
+            self,
+            (
+                ("sigma_at_1m_m", 0.0, 0.05),
+                ("quantization_at_1m_m", 0.0, 0.05),
+                ("edge_jump_m", 0.001, 1.0),
+                ("edge_dropout", 0.0, 1.0),
+                ("random_dropout", 0.0, 0.9),
+                ("min_range_m", 0.0, 2.0),
+                ("max_range_m", 0.5, 20.0),
+            ),
+        )
 
     def apply(self, depth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Noisy copy of a clean z-depth image (H, W) float32; 0 marks no return."""
@@ -199,17 +200,18 @@ class SkeletonNoise:
     outlier_max_frames: int = 3
 
     def __post_init__(self) -> None:
-        for name, lo, hi in (
-            ("jitter_m", 0.0, 0.1),
-            ("latency_frames", 0, 30),
-            ("dropout_rate_hz", 0.0, 10.0),
-            ("dropout_max_s", 0.0, 5.0),
-            ("outlier_rate_hz", 0.0, 10.0),
-            ("outlier_max_frames", 1, 60),
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and lo <= v <= hi):
-                raise ConfigError(f"skeleton_noise.{name} must be in [{lo}, {hi}]; got {v!r}")
+        check_ranges(
+            "skeleton_noise",
+            self,
+            (
+                ("jitter_m", 0.0, 0.1),
+                ("latency_frames", 0, 30),
+                ("dropout_rate_hz", 0.0, 10.0),
+                ("dropout_max_s", 0.0, 5.0),
+                ("outlier_rate_hz", 0.0, 10.0),
+                ("outlier_max_frames", 1, 60),
+            ),
+        )
         if not isinstance(self.latency_frames, int) or not isinstance(self.outlier_max_frames, int):
             raise ConfigError(
                 "skeleton_noise.latency_frames and outlier_max_frames must be integers"
