@@ -57,6 +57,10 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--min-success", type=_fraction, help="exit 1 if a scenario falls below")
     ev.add_argument("--record-failures", type=Path, help="save an .rrd of each failed episode")
     ev.add_argument("--no-progress", action="store_true")
+    ev.add_argument("--report", type=Path, metavar="DIR", help="write DIR/report.md and plots")
+    ev.add_argument(
+        "--compare", type=Path, metavar="OLD.jsonl", help="compare with an earlier --json file"
+    )
 
     sub.add_parser("scenarios", help="list the built-in scenarios")
 
@@ -93,8 +97,17 @@ def _episode(args: argparse.Namespace) -> int:
 
 
 def _eval(args: argparse.Namespace) -> int:
-    from jarvis_mj.evaluate import format_table, run_batch, summarize
+    from jarvis_mj.evaluate import format_table, read_records, run_batch, summarize
 
+    baseline = None
+    if args.compare is not None:  # fail before the batch, not after it
+        baseline = read_records(args.compare)
+        if not baseline:
+            raise JarvisError(f"--compare: no episode records in {args.compare}")
+    if args.report is not None:
+        from jarvis_mj.report import require_matplotlib
+
+        require_matplotlib()
     records = run_batch(
         args.scenario,
         args.episodes,
@@ -108,6 +121,14 @@ def _eval(args: argparse.Namespace) -> int:
     summaries = summarize(records)
     print(format_table(summaries))
     print(f"records: {args.json}")
+    if baseline is not None or args.report is not None:
+        from jarvis_mj import report
+
+        if baseline is not None:
+            print(f"compared with {args.compare}:")
+            print(report.format_comparison(report.compare(baseline, records)))
+        if args.report is not None:
+            print(f"report: {report.write_report(records, args.report, baseline=baseline)}")
     if args.min_success is not None:
         low = [s for s in summaries if s.rate < args.min_success]
         for s in low:

@@ -16,7 +16,13 @@ from perception.ransac import (
     fit_plane_trimmed,
     principal_axes,
 )
-from perception.segment import largest_component, planar_extent
+from perception.segment import (
+    BoardSegment,
+    Segmenter,
+    largest_component,
+    planar_extent,
+    segment_board,
+)
 from perception.skeleton import (
     SkeletonFilter,
     forearm_capsule,
@@ -39,6 +45,7 @@ from perception.types import (
 
 __all__ = [
     "AoiCloud",
+    "BoardSegment",
     "Box",
     "CameraIntrinsics",
     "Capsule",
@@ -51,6 +58,7 @@ __all__ = [
     "Plane",
     "PlaneFilter",
     "PlaneFit",
+    "Segmenter",
     "Skeleton",
     "SkeletonFilter",
     "Sphere",
@@ -72,4 +80,5 @@ __all__ = [
     "planar_extent",
     "principal_axes",
     "project_points",
+    "segment_board",
 ]

@@ -113,6 +113,10 @@ def grasp_query_point(
     return query
 
 
+_MIN_RAY_SINE = math.sin(math.radians(10.0))
+_MAX_EDGE_CORRECTION_M = 0.004
+
+
 def slide_onto_plane(plane: Plane, points: np.ndarray, camera_origin: np.ndarray) -> np.ndarray:
     """Move each of ``points`` (N, 3) along its camera ray onto ``plane``; (N, 3) [m].
 
@@ -120,8 +124,13 @@ def slide_onto_plane(plane: Plane, points: np.ndarray, camera_origin: np.ndarray
     projection would leave an in-plane error of σ · tan(view angle).
     """
     rays = points - camera_origin
-    t = -(camera_origin @ plane.normal + plane.offset) / (rays @ plane.normal)
-    return camera_origin + t[:, None] * rays
+    along = rays @ plane.normal
+    dist = points @ plane.normal + plane.offset
+    # Within ~10 deg of edge-on the slide divides by a vanishing ray . normal and a few mm of
+    # depth noise throw a point centimetres along its ray: project those orthogonally.
+    steep = np.abs(along) > _MIN_RAY_SINE * np.sqrt(np.einsum("ij,ij->i", rays, rays))
+    slid = points - (dist / np.where(steep, along, 1.0))[:, None] * rays
+    return np.where(steep[:, None], slid, points - dist[:, None] * plane.normal)
 
 
 def half_pixel_m(
@@ -178,7 +187,10 @@ def grasp_point(
         return plane.project(p0)
     g = outward / norm
     position = mean + ((p0 - mean) @ g) * g
-    position = position + half_pixel_m(p0, g, world_from_camera, intrinsics) * g
+    # At grazing views a pixel's footprint grows without bound; the correction is for the
+    # sub-pixel bias of the outermost sample only, so it is capped.
+    half = min(half_pixel_m(p0, g, world_from_camera, intrinsics), _MAX_EDGE_CORRECTION_M)
+    position = position + half * g
     return plane.project(position)
 
 

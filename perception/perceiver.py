@@ -27,8 +27,8 @@ from perception.aoi import aoi_box, crop_aoi
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
 from perception.grasp import _grasp_frame
-from perception.ransac import _centroid, fit_plane_ransac, fit_plane_trimmed
-from perception.segment import largest_component, planar_extent
+from perception.ransac import _centroid, fit_plane_trimmed
+from perception.segment import BoardSegment, Segmenter, planar_extent, segment_board
 from perception.skeleton import (
     SkeletonFilter,
     forearm_capsule,
@@ -167,12 +167,23 @@ class Perceiver:
     Args:
         config: parameters.
         rng: generator for RANSAC; default ``np.random.default_rng(config.seed)``.
+        segmenter: the board segmentation step (:data:`perception.segment.Segmenter`);
+            default :func:`perception.segment.segment_board`, the paper's heuristic. Its
+            time is reported as ``timings_ms["custom_segment"]``.
     """
 
-    def __init__(self, config: PerceptionConfig, rng: np.random.Generator | None = None) -> None:
+    def __init__(
+        self,
+        config: PerceptionConfig,
+        rng: np.random.Generator | None = None,
+        segmenter: Segmenter | None = None,
+    ) -> None:
         if not isinstance(config, PerceptionConfig):
             raise PerceptionError(f"config must be a PerceptionConfig; got {type(config).__name__}")
+        if segmenter is not None and not callable(segmenter):
+            raise PerceptionError(f"segmenter must be callable or None; got {segmenter!r}")
         self.config = config
+        self.segmenter = segmenter
         self._own_rng = rng is None
         self.rng = np.random.default_rng(config.seed) if rng is None else rng
         self._reference = np.array(config.robot_reference)
@@ -272,39 +283,31 @@ class Perceiver:
         if cloud.points.shape[0] < 3:
             return done(Status.EMPTY_AOI, **common)
 
-        # 3. plane and board
-        fit = fit_plane_ransac(
-            cloud.points,
-            cfg.ransac_threshold_m,
-            cfg.ransac_max_iterations,
-            cfg.ransac_confidence,
-            self.rng,
-            cfg.ransac_batch_size,
-            cfg.ransac_score_points,
-        )
-        lap("ransac")
-        if fit is None or np.count_nonzero(fit.inliers) < cfg.min_plane_inliers:
+        # 3. plane and board: the paper's heuristic, or the segmenter the user swapped in
+        if self.segmenter is None:
+            seg: np.ndarray | BoardSegment | None = segment_board(cloud, cfg, self.rng, lap)
+        else:
+            seg = self.segmenter(cloud, cfg, self.rng)
+        if seg is None:
+            lap("segment" if self.segmenter is None else "custom_segment")
             return done(Status.NO_PLANE, **common)
-        board = largest_component(cloud.rows, cloud.cols, cloud.shape, fit.inliers)
-        target = cloud.points[board]
+        mask = seg.mask if isinstance(seg, BoardSegment) else np.asarray(seg)
+        if mask.shape != (cloud.points.shape[0],) or mask.dtype != np.bool_:
+            raise PerceptionError(
+                f"segmenter must return a ({cloud.points.shape[0]},) bool mask over the AoI "
+                f"points, a BoardSegment or None; got {mask.dtype} {mask.shape}"
+            )
+        target = cloud.points[mask]
         if target.shape[0] < cfg.min_plane_inliers:
-            lap("segment")
+            lap("segment" if self.segmenter is None else "custom_segment")
             return done(Status.NO_PLANE, **common)
-        normal, offset, in_plane = fit_plane_trimmed(target)
-        # Local optimisation (as in LO-RANSAC): a hypothesis from three noisy points is tilted
-        # enough to leave the far part of a 10 cm board outside the slab. Re-select the
-        # inliers with the refined plane and keep the larger board while it grows.
-        for _ in range(cfg.ransac_refine_rounds):
-            again = np.abs(cloud.points @ normal + offset) < cfg.ransac_threshold_m
-            grown = largest_component(cloud.rows, cloud.cols, cloud.shape, again)
-            n_grown = int(np.count_nonzero(grown))
-            if n_grown <= target.shape[0]:
-                break
-            target = cloud.points[grown]
+        if isinstance(seg, BoardSegment):
+            normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
+        else:
             normal, offset, in_plane = fit_plane_trimmed(target)
         common["target_points"] = target
         extent = planar_extent(target, in_plane)
-        lap("segment")
+        lap("segment" if self.segmenter is None else "custom_segment")
         measured = Plane(normal=normal, offset=offset, inlier_count=target.shape[0])
         if target.shape[0] < cfg.min_target_points or extent < cfg.min_target_extent_m:
             return done(Status.TARGET_TOO_SMALL, plane=measured, **common)

@@ -9,10 +9,44 @@ neighbours; a surface elsewhere in the slab is separated by non-inlier pixels.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["largest_component", "planar_extent"]
+from perception.ransac import fit_plane_ransac, fit_plane_trimmed
+
+if TYPE_CHECKING:
+    from perception.aoi import AoiCloud
+    from perception.perceiver import PerceptionConfig
+
+__all__ = ["BoardSegment", "Segmenter", "largest_component", "planar_extent", "segment_board"]
+
+
+@dataclass(frozen=True, eq=False)
+class BoardSegment:
+    """The board's points among an AoI cloud's, with the plane fitted to them.
+
+    Attributes:
+        mask: (N,) bool over ``cloud.points``.
+        normal, offset: the board plane ``normal · p + offset = 0`` (unit normal).
+        in_plane: (3, 2) the plane's principal in-plane axes.
+    """
+
+    mask: np.ndarray
+    normal: np.ndarray
+    offset: float
+    in_plane: np.ndarray
+
+
+Segmenter = Callable[
+    ["AoiCloud", "PerceptionConfig", np.random.Generator], np.ndarray | BoardSegment | None
+]
+"""A board segmentation step: ``(cloud, config, rng)`` -> a (N,) bool mask of the board's
+points (or a :class:`BoardSegment`), or None when there is no board. Pass one as
+``Perceiver(config, segmenter=...)``; the paper's heuristic is :func:`segment_board`."""
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -60,3 +94,46 @@ def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
         return 0.0
     proj = in_plane_axes.T @ points.T  # (2, N): contiguous rows reduce fast
     return float(np.max(proj.max(axis=1) - proj.min(axis=1)))
+
+
+def segment_board(
+    cloud: AoiCloud,
+    config: PerceptionConfig,
+    rng: np.random.Generator,
+    lap: Callable[[str], None] | None = None,
+) -> BoardSegment | None:
+    """The paper's segmentation (§4.2) as the default :data:`Segmenter`.
+
+    RANSAC plane on the AoI points, the largest image-connected component of its inliers,
+    a trimmed least-squares refit, then local optimisation as in LO-RANSAC: a hypothesis
+    from three noisy points is tilted enough to leave the far part of a 10 cm board outside
+    the slab, so the inliers are re-selected with the refined plane while the board grows.
+    ``lap(stage)`` (if given) is called after the "ransac" and "segment" stages.
+    """
+    fit = fit_plane_ransac(
+        cloud.points,
+        config.ransac_threshold_m,
+        config.ransac_max_iterations,
+        config.ransac_confidence,
+        rng,
+        config.ransac_batch_size,
+        config.ransac_score_points,
+    )
+    if lap is not None:
+        lap("ransac")
+    if fit is None or np.count_nonzero(fit.inliers) < config.min_plane_inliers:
+        return None
+    board = largest_component(cloud.rows, cloud.cols, cloud.shape, fit.inliers)
+    n_board = int(np.count_nonzero(board))
+    if n_board < config.min_plane_inliers:
+        return None
+    normal, offset, in_plane = fit_plane_trimmed(cloud.points[board])
+    for _ in range(config.ransac_refine_rounds):
+        again = np.abs(cloud.points @ normal + offset) < config.ransac_threshold_m
+        grown = largest_component(cloud.rows, cloud.cols, cloud.shape, again)
+        n_grown = int(np.count_nonzero(grown))
+        if n_grown <= n_board:
+            break
+        board, n_board = grown, n_grown
+        normal, offset, in_plane = fit_plane_trimmed(cloud.points[board])
+    return BoardSegment(mask=board, normal=normal, offset=offset, in_plane=in_plane)
