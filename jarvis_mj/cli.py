@@ -57,6 +57,17 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--min-success", type=_fraction, help="exit 1 if a scenario falls below")
     ev.add_argument("--record-failures", type=Path, help="save an .rrd of each failed episode")
     ev.add_argument("--no-progress", action="store_true")
+    ev.add_argument(
+        "--executor",
+        choices=["process", "ray"],
+        default="process",
+        help="where episodes run: a local process pool, or Ray (pip install 'jarvis-mj[ray]')",
+    )
+    ev.add_argument(
+        "--address",
+        help="with --executor ray: an existing cluster (e.g. 10.0.0.5:6379 or auto); "
+        "default: start a local Ray instance on loopback",
+    )
     ev.add_argument("--report", type=Path, metavar="DIR", help="write DIR/report.md and plots")
     ev.add_argument(
         "--compare", type=Path, metavar="OLD.jsonl", help="compare with an earlier --json file"
@@ -117,6 +128,8 @@ def _eval(args: argparse.Namespace) -> int:
         resume=args.resume,
         progress=not args.no_progress,
         record_failures=args.record_failures,
+        executor=args.executor,
+        address=args.address,
     )
     summaries = summarize(records)
     print(format_table(summaries))

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.executors import execute
+from jarvis_mj.executors import check_executor, execute
 from jarvis_mj.scenario import load_scenario
 from jarvis_mj.scoring import OUTCOMES
 
@@ -113,6 +113,7 @@ def run_batch(
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ConfigError(f"--workers must be at least 1; got {workers}")
+    check_executor(executor, address)
     for s in scenarios:
         load_scenario(s)  # fail fast, naming the bad file or field
     keys = {(s, sd) for s, sd in _jobs(scenarios, episodes, seed)}

@@ -15,7 +15,7 @@ from typing import Any
 
 from jarvis_mj.errors import ConfigError
 
-__all__ = ["EXECUTORS", "execute"]
+__all__ = ["EXECUTORS", "check_executor", "execute"]
 
 EXECUTORS = ("process", "ray")
 Job = tuple[str, int]
@@ -113,6 +113,14 @@ def _ray(
             ray.shutdown()
 
 
+def check_executor(executor: str, address: str | None) -> None:
+    """Raise :class:`ConfigError` for an unknown executor or a stray ``--address``."""
+    if executor not in EXECUTORS:
+        raise ConfigError(f"--executor must be one of {list(EXECUTORS)}; got {executor!r}")
+    if address is not None and executor != "ray":
+        raise ConfigError("--address is only for --executor ray")
+
+
 def execute(
     todo: list[Job],
     run: Callable[[Job], Record],
@@ -122,10 +130,7 @@ def execute(
     max_retries: int = 2,
 ) -> Iterator[tuple[Job, Record]]:
     """Run every job once, yielding ``(job, record)`` as each finishes."""
-    if executor not in EXECUTORS:
-        raise ConfigError(f"--executor must be one of {list(EXECUTORS)}; got {executor!r}")
-    if address is not None and executor != "ray":
-        raise ConfigError("--address is only for --executor ray")
+    check_executor(executor, address)
     if executor == "ray":
         return _ray(todo, workers, run, max_retries, address)
     if workers == 1 or len(todo) <= 1:
