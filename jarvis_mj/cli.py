@@ -7,6 +7,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from jarvis_mj.errors import JarvisError
 
@@ -36,8 +37,15 @@ def _fraction(text: str) -> float:
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad flag is one line naming it (and ``--help`` for the rest)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="jarvis-mj", description=__doc__)
+    p = _Parser(prog="jarvis-mj", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
 
     ep = sub.add_parser("episode", help="run one seeded episode")
@@ -157,8 +165,10 @@ def _eval(args: argparse.Namespace) -> int:
 def _scenarios() -> int:
     from jarvis_mj.scenario import builtin_names, load_scenario
 
-    for name in builtin_names():
-        print(f"{name:16s} {load_scenario(name).description}")
+    names = builtin_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:{width}s}  {load_scenario(name).description}")
     return 0
 
 

@@ -26,7 +26,7 @@ from jarvis_mj.scene import SceneNames, build_physics, build_planning_model
 from jarvis_mj.scoring import EpisodeResult, Scorer
 from jarvis_mj.sensors import DepthCamera, SkeletonTracker
 from perception import DepthFrame, Perceiver, PerceptionConfig, PerceptionResult, Skeleton
-from planner import Command, ControllerConfig, HandoffController
+from planner import Command, ControllerConfig, HandoffController, Phase
 
 __all__ = ["Episode", "EpisodeObserver", "build_episode", "run_episode"]
 
@@ -118,6 +118,8 @@ class Episode:
         self.last_skeleton: Skeleton | None = None
         self._late: list[tuple[int, PerceptionResult]] = []
         self._cycle = 0
+        self._yank_done = False
+        self._withdraw_done = False
 
     # -- the robot's own senses ------------------------------------------------------------
     def measured_q(self) -> np.ndarray:
@@ -132,6 +134,17 @@ class Episode:
         faults = self.spec.faults
         r = self.rngs["faults"]
         dt = 1.0 / self.spec.camera_rate_hz
+        if faults.camera_bump_deg and self._cycle == 0:
+            self.scorer.fault("camera_bump")  # one bump, in effect for the whole episode
+        if 0.0 <= faults.yank_at_s <= self.data.time and not self._yank_done:
+            # The person jerks the board (it follows the hand through the weld); only while
+            # they still hold it.
+            self._yank_done = True
+            if not self.human.released:
+                self.human.yank(float(self.data.time), np.array(faults.yank_m))
+                self.scorer.fault("yank")
+                if observer is not None:
+                    observer.on_event(self, f"fault: yank {np.round(faults.yank_m, 3).tolist()} m")
         skeleton = self.tracker.read(self.data, self.rngs["skeleton"])
         self.last_skeleton = skeleton
         frame: DepthFrame | None = self.camera.capture(self.data, self.rngs["depth"])
@@ -176,6 +189,13 @@ class Episode:
             self.last_result = result
         command = self.controller.step(self.measured_q(), result, float(self.data.time))
         self.ik_ms.append(command.ik_ms)
+        if faults.withdraw_on_close and not self._withdraw_done and command.phase is Phase.CLOSE:
+            # The person pulls the board back right as the gripper starts to close.
+            self._withdraw_done = True
+            if self.human.force_withdraw():
+                self.scorer.fault("withdraw_on_close")
+                if observer is not None:
+                    observer.on_event(self, "fault: withdraw on close")
         if (
             observer is not None
             and self.last_command is not None

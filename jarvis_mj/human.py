@@ -238,6 +238,12 @@ class HumanScript:
         self._withdrawn = False
         self._released = False
         self._retract_after_release = False
+        # Faults (jarvis_mj.faults): a sudden jerk of the hand, a forced withdrawal.
+        self._yank_dq = np.zeros(7)
+        self._yank_start_s = math.inf
+        self._yank_duration_s = 0.1
+        self._force_withdraw = False
+        self._last_q = self.q_withhold.copy()
 
     def _site_pos(self, data: mujoco.MjData, site: str) -> np.ndarray:
         mujoco.mj_kinematics(self.model, data)
@@ -274,8 +280,53 @@ class HumanScript:
         self._from, self._to = current, to
         self._segment_start_s, self._duration = t, duration
 
+    def yank(self, t: float, delta_m: np.ndarray, duration_s: float = 0.1) -> None:
+        """Fault: jerk the hand (and the welded board) by ``delta_m`` (3,) [m] in world.
+
+        The jerk is a minimum-jerk ramp over ``duration_s`` [s] starting at ``t``, added to the
+        arm targets as a joint offset through the hand Jacobian at the current targets (as the
+        drift is); it stays on afterwards. A second call replaces the first.
+        """
+        delta = np.asarray(delta_m, dtype=float)
+        if delta.shape != (3,) or not np.all(np.isfinite(delta)):
+            raise ConfigError(f"yank delta_m must be 3 finite numbers [m]; got {delta_m!r}")
+        if not (math.isfinite(duration_s) and duration_s > 0):
+            raise ConfigError(f"yank duration_s must be > 0 [s]; got {duration_s!r}")
+        scratch = mujoco.MjData(self.model)
+        dadr = [self.model.joint(j).dofadr[0] for j in self.names.human_joints]
+        qadr = [self.model.joint(j).qposadr[0] for j in self.names.human_joints]
+        scratch.qpos[qadr] = self._last_q
+        mujoco.mj_kinematics(self.model, scratch)
+        mujoco.mj_comPos(self.model, scratch)
+        jacp = np.zeros((3, self.model.nv))
+        site = self.model.site(self.names.hand_site).id
+        mujoco.mj_jacSite(self.model, scratch, jacp, None, site)
+        jac = jacp[:, dadr]
+        self._yank_dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-6 * np.eye(3), delta)
+        self._yank_start_s, self._yank_duration_s = float(t), float(duration_s)
+
+    def force_withdraw(self) -> bool:
+        """Fault: the person pulls the board back now (from the next :meth:`targets` call).
+
+        Only while offering the board and not yet released; the withdrawal then runs as the
+        ``withdraw`` behaviour does (retract, wait ``withdraw_hold_s``, offer again). Returns
+        whether it took effect.
+        """
+        if self._released or self.phase is not HumanPhase.OFFERING:
+            return False
+        self._force_withdraw = True
+        return True
+
     def targets(self, t: float, gripper_to_board_m: float = math.inf) -> np.ndarray:
         """Arm joint targets (7,) [rad] at sim time ``t`` [s]."""
+        q = self._script_targets(t, gripper_to_board_m)
+        self._last_q = q
+        if t >= self._yank_start_s:
+            s = _min_jerk((t - self._yank_start_s) / self._yank_duration_s)
+            q = q + s * self._yank_dq
+        return q
+
+    def _script_targets(self, t: float, gripper_to_board_m: float) -> np.ndarray:
         b = self.behaviour
         s = _min_jerk((t - self._segment_start_s) / self._duration)
         q = self._from + s * (self._to - self._from)
@@ -288,6 +339,11 @@ class HumanScript:
             return q
         if self.phase is HumanPhase.REACHING and done:
             self.phase = HumanPhase.WITHHOLDING if b.withhold else HumanPhase.OFFERING
+        elif self._force_withdraw and self.phase is HumanPhase.OFFERING:
+            self._force_withdraw = False
+            self._withdrawn = True
+            self.phase = HumanPhase.WITHDRAWING
+            self._start(t, self.q_retract, b.withdraw_duration_s, q)
         elif (
             self.phase is HumanPhase.OFFERING
             and b.withdraw

@@ -291,7 +291,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         for member in mix:
             if member == name:
                 raise ConfigError(f"{source}: mix must not name the scenario itself")
-            load_scenario(member)
+            try:
+                load_scenario(member)
+            except ConfigError as exc:
+                raise ConfigError(f"{source}: mix: {exc}") from None
     else:
         rnd = table.get("randomize", {})
         if not isinstance(rnd, dict):
