@@ -3,7 +3,8 @@ and eval throughput with 1 and 2 workers. Ratios are measured side by side in on
 
 Writes bench/results/loop.json with overhead_ratio (episode wall / bare physics + render),
 realtime_factor (sim seconds per wall second), recording_overhead_ratio (with / without Rerun),
-workers2_speedup (episodes per second with 2 workers / with 1).
+workers2_speedup (episodes per second with 2 workers / with 1), ray2_episodes_per_s (2 Ray
+workers on a local instance, its start-up included).
 """
 
 from __future__ import annotations
@@ -18,12 +19,14 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# This folder holds planner.py and perception.py: keep them from shadowing the packages.
+sys.path[0] = str(Path(__file__).resolve().parents[1])
 
-import mujoco
-import numpy as np
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
-from jarvis_mj.episode import build_episode
-from jarvis_mj.evaluate import run_batch
+from jarvis_mj.episode import build_episode  # noqa: E402
+from jarvis_mj.evaluate import run_batch  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "loop.json"
 
@@ -67,10 +70,11 @@ def episode_cost(scenario: str, seed: int, record: bool) -> tuple[float, float]:
     return time.perf_counter() - t0, result.sim_s
 
 
-def throughput(workers: int, episodes: int) -> float:
-    out = Path(tempfile.mkdtemp()) / f"w{workers}.jsonl"
+def throughput(workers: int, episodes: int, executor: str = "process") -> float:
+    """Episodes per second of a nominal batch (Ray: including starting the local instance)."""
+    out = Path(tempfile.mkdtemp()) / f"{executor}{workers}.jsonl"
     t0 = time.perf_counter()
-    run_batch(["nominal"], episodes, out, workers=workers, progress=False)
+    run_batch(["nominal"], episodes, out, workers=workers, progress=False, executor=executor)
     return episodes / (time.perf_counter() - t0)
 
 
@@ -88,6 +92,12 @@ def main() -> None:
     n = 2 if quick else 6
     eps1 = throughput(1, n)
     eps2 = throughput(2, n)
+    try:
+        import ray  # noqa: F401
+
+        eps_ray = throughput(2, n, executor="ray")
+    except ImportError:
+        eps_ray = None
     figures = {
         "episode_wall_s": wall,
         "episode_sim_s": sim,
@@ -99,6 +109,7 @@ def main() -> None:
         "workers1_episodes_per_s": eps1,
         "workers2_episodes_per_s": eps2,
         "workers2_speedup": eps2 / eps1,
+        "ray2_episodes_per_s": eps_ray,
         "machine": _machine(),
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
     }

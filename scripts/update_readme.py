@@ -1,10 +1,11 @@
 """Regenerate the README's measured figures from real runs (never typed by hand).
 
-    python scripts/update_readme.py [--episodes N] [--skip-eval]
+    python scripts/update_readme.py [--episodes N] [--fault-episodes M] [--skip-eval]
 
-Runs ``jarvis-mj eval`` over the built-in scenarios (JSON lines in out/readme_eval.jsonl), then
-writes its table and the numbers in bench/results/*.json between the README's
-``<!-- figures:begin -->`` and ``<!-- figures:end -->`` markers.
+Runs ``jarvis-mj eval`` over the built-in scenarios (JSON lines in out/readme_eval.jsonl) and
+the fault suite (out/readme_faults.jsonl), then writes their tables and the numbers in
+bench/results/*.json between the README's ``<!-- figures:begin -->`` and
+``<!-- figures:end -->`` markers.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ SCENARIOS = [
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--fault-episodes", type=int, default=24)
     ap.add_argument("--skip-eval", action="store_true")
     args = ap.parse_args()
     jsonl = ROOT / "out" / "readme_eval.jsonl"
@@ -35,6 +37,12 @@ def main() -> None:
         cmd += ["--json", str(jsonl), "--workers", "2", "--seed", "5000", "--no-progress"]
         subprocess.run(cmd, check=False, cwd=ROOT)
     sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import faults_report
+
+    faults_jsonl = ROOT / "out" / "readme_faults.jsonl"
+    if not args.skip_eval:
+        faults_report.run_suite(args.fault_episodes, 2, 0, faults_jsonl)
     from jarvis_mj.evaluate import format_table, read_records, summarize
 
     records = read_records(jsonl)
@@ -43,6 +51,11 @@ def main() -> None:
         f"seeds from 5000; {len(records)} episodes in `out/readme_eval.jsonl`):",
         "",
         format_table(summarize(records)),
+        "",
+        f"Robustness: `jarvis-mj eval --scenario faults --episodes {args.fault_episodes} "
+        "--seed 0` (goals: hand contacts 0, crashes 0):",
+        "",
+        faults_report.format_report(read_records(faults_jsonl)),
         "",
     ]
     for name in ("perception", "planner", "loop"):

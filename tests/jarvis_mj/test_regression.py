@@ -12,7 +12,7 @@ from pathlib import Path
 
 from jarvis_mj.evaluate import format_table, run_batch, summarize
 
-EPISODES = int(os.environ.get("JARVIS_REGRESSION_EPISODES", "8"))
+EPISODES = int(os.environ.get("JARVIS_REGRESSION_EPISODES", "10"))
 THRESHOLDS = {
     "nominal": 0.95,
     "tilted": 0.90,
