@@ -69,9 +69,13 @@ def main() -> None:
             if not isinstance(v, dict)
         ]
         machine = data.get("machine", {})
+        where = (
+            f"{machine.get('cores')} cores, {machine.get('cpu')}"
+            if isinstance(machine, dict)
+            else str(machine)
+        )
         parts += [
-            f"`bench/{name}.py` ({machine.get('cores')} cores, {machine.get('cpu')}, "
-            f"{data.get('date')}):",
+            f"`bench/{name}.py` ({where}, {data.get('date')}):",
             "",
             "| figure | value |",
             "|---|---|",
