@@ -38,7 +38,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from jarvis_mj.errors import ConfigError
+from jarvis_mj.errors import ConfigError, check_ranges
 
 __all__ = ["FaultConfig"]
 
@@ -90,10 +90,7 @@ class FaultConfig:
             raise ConfigError(
                 f"faults.withdraw_on_close must be true or false; got {self.withdraw_on_close!r}"
             )
-        for name, lo, hi in _RANGES:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
-                raise ConfigError(f"faults.{name} must be in [{lo}, {hi}]; got {v!r}")
+        check_ranges("faults", self, _RANGES)
         if isinstance(self.slow_perception_frames, float):
             raise ConfigError(
                 f"faults.slow_perception_frames must be an integer; "

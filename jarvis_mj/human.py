@@ -17,7 +17,7 @@ from enum import Enum
 import mujoco
 import numpy as np
 
-from jarvis_mj.errors import ConfigError
+from jarvis_mj.errors import ConfigError, check_ranges
 from jarvis_mj.scene import SceneNames
 
 __all__ = [
@@ -70,22 +70,23 @@ class HumanBehaviour:
             if arr.shape != (3,) or not np.all(np.isfinite(arr)):
                 raise ConfigError(f"human.{name} must be 3 finite numbers; got {arr.tolist()!r}")
             object.__setattr__(self, name, tuple(float(v) for v in arr))
-        for name, lo, hi in (
-            ("board_roll_rad", -0.8, 0.8),
-            ("board_pitch_rad", -0.8, 0.8),
-            ("start_delay_s", 0.0, 10.0),
-            ("reach_duration_s", 0.2, 5.0),
-            ("retract_distance_m", 0.05, 0.35),
-            ("drift_period_s", 0.5, 60.0),
-            ("tremor_amplitude_m", 0.0, 0.01),
-            ("withdraw_trigger_m", 0.02, 0.5),
-            ("withdraw_hold_s", 0.0, 10.0),
-            ("withdraw_duration_s", 0.1, 3.0),
-            ("release_contact_s", 0.0, 2.0),
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and lo <= v <= hi):
-                raise ConfigError(f"human.{name} must be in [{lo}, {hi}]; got {v!r}")
+        check_ranges(
+            "human",
+            self,
+            (
+                ("board_roll_rad", -0.8, 0.8),
+                ("board_pitch_rad", -0.8, 0.8),
+                ("start_delay_s", 0.0, 10.0),
+                ("reach_duration_s", 0.2, 5.0),
+                ("retract_distance_m", 0.05, 0.35),
+                ("drift_period_s", 0.5, 60.0),
+                ("tremor_amplitude_m", 0.0, 0.01),
+                ("withdraw_trigger_m", 0.02, 0.5),
+                ("withdraw_hold_s", 0.0, 10.0),
+                ("withdraw_duration_s", 0.1, 3.0),
+                ("release_contact_s", 0.0, 2.0),
+            ),
+        )
 
 
 def board_world_rotation(toward_robot: np.ndarray, roll: float, pitch: float) -> np.ndarray:
