@@ -1,6 +1,7 @@
 """Jarvis perception: forearm obstacle and board grasp from a depth frame and a skeleton.
 
-Pure numpy/scipy; never imports mujoco or rerun, so it runs unchanged on a real sensor.
+numpy/scipy with numba-compiled inner loops (``perception/_kernels.py``); never imports
+mujoco or rerun, so it runs unchanged on a real sensor.
 See ``perception/README.md`` for the paper → code map.
 """
 

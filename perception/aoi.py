@@ -10,7 +10,7 @@
   and pixels of the robot's own body (``self_mask``) are dropped, then points outside the
   cube. The window's pixel indices are kept so segmentation can use image-grid
   connectivity. The result is identical to crop-after-deprojection; the cost is the
-  window's, not the frame's.
+  window's, not the frame's (one compiled pass, :func:`perception._kernels.crop_window`).
 """
 
 from __future__ import annotations
@@ -20,11 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from perception import _kernels
+from perception.errors import PerceptionError
 from perception.types import Box, DepthFrame
 
 __all__ = ["AoiCloud", "aoi_box", "camera_from_world", "crop_aoi", "project_points"]
 
 _MIN_Z_M = 1e-6  # a corner at or behind this z [m] in the optical frame is "behind"
+_NO_MASK = np.zeros((1, 1), dtype=bool)
 
 
 def aoi_box(elbow: np.ndarray, hand: np.ndarray, size_m: float, offset_m: float) -> Box:
@@ -95,6 +98,15 @@ def crop_aoi(
         The AoI cloud (possibly with zero points), or None when any AoI corner is behind
         the camera or the window misses the image (AOI_OUT_OF_VIEW).
     """
+    if self_mask is not None and not (
+        isinstance(self_mask, np.ndarray)
+        and self_mask.dtype == np.bool_
+        and self_mask.shape == frame.depth_m.shape
+    ):
+        raise PerceptionError(
+            f"self_mask must be a {frame.depth_m.shape} bool array matching depth_m; "
+            f"got {getattr(self_mask, 'shape', None)} {getattr(self_mask, 'dtype', None)}"
+        )
     wfc = frame.world_from_camera
     rot = wfc[:3, :3]
     # corners in the optical frame: p_c = Rᵀ (p_w − t), one (8, 3) product
@@ -122,30 +134,11 @@ def crop_aoi(
     # arithmetic). NaN fails both comparisons, inf the upper one, 0 and negatives the lower.
     z_lo = max(depth_min_m, z_min)
     z_hi = min(depth_max_m, z_max)
-    valid = sub >= z_lo
-    valid &= sub <= z_hi
-    if self_mask is not None:
-        valid &= ~self_mask[r0:r1, c0:c1]
-    # flat indices + divmod: about half the cost of np.nonzero on a 2-D mask
-    flat = np.flatnonzero(valid)
-    rows, cols = np.divmod(flat, c1 - c0)
-    zz = sub.reshape(-1)[flat] if sub.flags.c_contiguous else sub[rows, cols]
-    zz = zz.astype(np.float64)
-    cam = np.empty((3, zz.shape[0]))
-    np.multiply(cols + (c0 - k.cx), zz, out=cam[0])
-    cam[0] *= 1.0 / k.fx
-    np.multiply(rows + (r0 - k.cy), zz, out=cam[1])
-    cam[1] *= 1.0 / k.fy
-    cam[2] = zz
-    # p_w = R p_c + t as one (3, 3) × (3, N) product; the cube test runs on its rows.
-    world = rot @ cam
-    world += wfc[:3, 3:4]
     lo = box.center - box.half_size
     hi = box.center + box.half_size
-    inside = world[0] >= lo[0]
-    for i in range(3):
-        if i:
-            inside &= world[i] >= lo[i]
-        inside &= world[i] <= hi[i]
-    pts = world.T[inside]  # (M, 3), C-contiguous copy
-    return AoiCloud(points=pts, rows=rows[inside], cols=cols[inside], window=window)
+    mask = _NO_MASK if self_mask is None else self_mask[r0:r1, c0:c1]
+    intr = np.array((k.fx, k.fy, k.cx, k.cy))
+    pts, rows, cols = _kernels.crop_window(
+        sub, mask, self_mask is not None, r0, c0, intr, wfc, lo, hi, z_lo, z_hi
+    )
+    return AoiCloud(points=pts, rows=rows, cols=cols, window=window)

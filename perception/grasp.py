@@ -30,7 +30,9 @@ import math
 
 import numpy as np
 
-from perception.types import CameraIntrinsics, GraspFrame, Plane
+from perception import _kernels
+from perception.errors import PerceptionError
+from perception.types import CameraIntrinsics, GraspFrame, Plane, points_view, vector_view
 
 __all__ = [
     "grasp_axes",
@@ -44,15 +46,19 @@ __all__ = [
 _MIN_IN_PLANE = 0.1  # |in-plane component| of v̂_eh below which the fallback is used
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / math.sqrt(v @ v)
+def _vec(v: np.ndarray, name: str = "vector") -> np.ndarray:
+    return vector_view(name, v)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two (3,) vectors (``np.cross`` costs ~10× more on one pair)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+def _transform(t: np.ndarray) -> np.ndarray:
+    arr = np.ascontiguousarray(t, dtype=np.float64)
+    if arr.shape != (4, 4):
+        raise PerceptionError(f"world_from_camera must be a (4, 4) array; got {arr.shape}")
+    return arr
+
+
+def _targets(points: np.ndarray) -> np.ndarray:
+    return points_view("target_points", points, 1)
 
 
 def grasp_axes(
@@ -70,24 +76,14 @@ def grasp_axes(
         camera_origin: (3,) camera position in the world [m] (fixes the normal's sign).
         centroid: (3,) board centroid [m] (sign rule and fallback direction).
     """
-    x = _unit(np.asarray(normal, float))
-    if x @ (camera_origin - centroid) < 0.0:
-        x = -x
-    v = _unit(np.asarray(hand, float) - np.asarray(elbow, float))
-    z = v - (v @ x) * x
-    if math.sqrt(z @ z) < _MIN_IN_PLANE:
-        z = centroid - hand
-        z = z - (z @ x) * x
-        if math.sqrt(z @ z) < 1e-9:
-            axis = np.eye(3)[int(np.argmin(np.abs(x)))]
-            z = axis - (axis @ x) * x
-    z = _unit(z)
-    y = _cross(z, x)
-    rot = np.empty((3, 3))
-    rot[:, 0] = x
-    rot[:, 1] = y
-    rot[:, 2] = z
-    return rot
+    return _kernels.grasp_axes(
+        _vec(normal, "normal"),
+        _vec(elbow, "elbow"),
+        _vec(hand, "hand"),
+        _vec(camera_origin, "camera_origin"),
+        _vec(centroid, "centroid"),
+        _MIN_IN_PLANE,
+    )
 
 
 def grasp_query_point(
@@ -105,12 +101,16 @@ def grasp_query_point(
     target point (M, 3) lies beyond it along the in-plane grasp ``z_axis`` (3,), the query
     is moved along ``z_axis`` to ``margin_m`` [m] beyond the furthest one.
     """
-    elbow = np.asarray(elbow, float)
-    query = plane.project(elbow + extension_factor * (np.asarray(hand, float) - elbow))
-    beyond = float((target_points @ z_axis).max()) - float(query @ z_axis)
-    if beyond > -margin_m:
-        query = query + (beyond + margin_m) * z_axis
-    return query
+    return _kernels.grasp_query_point(
+        plane.normal,
+        plane.offset,
+        _vec(elbow, "elbow"),
+        _vec(hand, "hand"),
+        _vec(z_axis, "z_axis"),
+        _targets(target_points),
+        extension_factor,
+        margin_m,
+    )
 
 
 _MIN_RAY_SINE = math.sin(math.radians(10.0))
@@ -123,14 +123,13 @@ def slide_onto_plane(plane: Plane, points: np.ndarray, camera_origin: np.ndarray
     Depth noise displaces a point along its ray, so this removes it exactly; orthogonal
     projection would leave an in-plane error of σ · tan(view angle).
     """
-    rays = points - camera_origin
-    along = rays @ plane.normal
-    dist = points @ plane.normal + plane.offset
-    # Within ~10 deg of edge-on the slide divides by a vanishing ray . normal and a few mm of
-    # depth noise throw a point centimetres along its ray: project those orthogonally.
-    steep = np.abs(along) > _MIN_RAY_SINE * np.sqrt(np.einsum("ij,ij->i", rays, rays))
-    slid = points - (dist / np.where(steep, along, 1.0))[:, None] * rays
-    return np.where(steep[:, None], slid, points - dist[:, None] * plane.normal)
+    return _kernels.slide_points(
+        points_view("points", points),
+        plane.normal,
+        plane.offset,
+        _vec(camera_origin, "camera_origin"),
+        _MIN_RAY_SINE,
+    )
 
 
 def half_pixel_m(
@@ -142,15 +141,13 @@ def half_pixel_m(
     """Half the spacing [m] of pixel-lattice lines parallel to an edge at ``point`` (3,)
     whose outward normal is ``direction`` (3,) — the mean inward offset of the outermost
     pixel sample of that edge."""
-    rot = world_from_camera[:3, :3]
-    x, y, z = ((point - world_from_camera[:3, 3]) @ rot).tolist()
-    gx, gy, gz = (direction @ rot).tolist()
-    du = intrinsics.fx * (gx * z - x * gz) / (z * z)
-    dv = intrinsics.fy * (gy * z - y * gz) / (z * z)
-    px_per_m = math.hypot(du, dv)
-    if not px_per_m > 0.0:
-        return 0.0
-    return 0.5 * max(abs(du), abs(dv)) / px_per_m / px_per_m
+    return _kernels.half_pixel_m(
+        _vec(point, "point"),
+        _vec(direction, "direction"),
+        _transform(world_from_camera),
+        intrinsics.fx,
+        intrinsics.fy,
+    )
 
 
 def grasp_point(
@@ -173,25 +170,18 @@ def grasp_point(
     (their mean), ``p0`` gives the position *across* it; (4) the result is moved outward
     by half a pixel footprint (the mean inward offset of the outermost sample).
     """
-    origin = world_from_camera[:3, 3]
-    pts = slide_onto_plane(plane, target_points, origin)
-    d = pts - query
-    dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-    i0 = int(np.argmin(dist))
-    p0 = pts[i0]
-    band = pts[dist <= dist[i0] + band_m]
-    mean = np.ones(band.shape[0]) @ band / band.shape[0]
-    outward = query - p0
-    norm = math.sqrt(outward @ outward)
-    if not norm > 1e-9:
-        return plane.project(p0)
-    g = outward / norm
-    position = mean + ((p0 - mean) @ g) * g
-    # At grazing views a pixel's footprint grows without bound; the correction is for the
-    # sub-pixel bias of the outermost sample only, so it is capped.
-    half = min(half_pixel_m(p0, g, world_from_camera, intrinsics), _MAX_EDGE_CORRECTION_M)
-    position = position + half * g
-    return plane.project(position)
+    return _kernels.grasp_point(
+        plane.normal,
+        plane.offset,
+        _targets(target_points),
+        _vec(query, "query"),
+        _transform(world_from_camera),
+        intrinsics.fx,
+        intrinsics.fy,
+        band_m,
+        _MIN_RAY_SINE,
+        _MAX_EDGE_CORRECTION_M,
+    )
 
 
 def grasp_frame(
@@ -217,14 +207,15 @@ def grasp_frame(
         reach_margin_m: least reach of the query beyond the board along z [m].
         edge_band_m: width of the edge band averaged for the grasp point [m].
     """
+    target_points = _targets(target_points)
     centroid = np.ones(target_points.shape[0]) @ target_points / target_points.shape[0]
     return _grasp_frame(
         plane,
         target_points,
         centroid,
-        elbow,
-        hand,
-        world_from_camera,
+        _vec(elbow, "elbow"),
+        _vec(hand, "hand"),
+        _transform(world_from_camera),
         intrinsics,
         extension_factor,
         reach_margin_m,
@@ -245,10 +236,21 @@ def _grasp_frame(
     edge_band_m: float,
 ) -> GraspFrame:
     """:func:`grasp_frame` with the board ``centroid`` (3,) already computed (Perceiver)."""
-    origin = world_from_camera[:3, 3]
-    rotation = grasp_axes(plane.normal, elbow, hand, origin, centroid)
-    query = grasp_query_point(
-        plane, elbow, hand, rotation[:, 2], target_points, extension_factor, reach_margin_m
+    rotation, position = _kernels.grasp_frame(
+        plane.normal,
+        plane.offset,
+        target_points,
+        centroid,
+        elbow,
+        hand,
+        world_from_camera,
+        intrinsics.fx,
+        intrinsics.fy,
+        extension_factor,
+        reach_margin_m,
+        edge_band_m,
+        _MIN_IN_PLANE,
+        _MIN_RAY_SINE,
+        _MAX_EDGE_CORRECTION_M,
     )
-    position = grasp_point(plane, target_points, query, world_from_camera, intrinsics, edge_band_m)
     return GraspFrame(position=position, rotation=rotation)

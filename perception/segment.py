@@ -3,7 +3,8 @@
 The paper "filters out any point not on that plane". Plane inliers alone also collect
 stray points that happen to lie in the plane's slab (a coplanar finger tip, clutter,
 flying pixels). Departure: keep only the largest 8-connected component of inlier pixels
-on the AoI's image window (``scipy.ndimage.label``). Pixels of one surface are image
+on the AoI's image window (one-pass union–find, :func:`perception._kernels.largest_component`;
+the tests check it against ``scipy.ndimage.label``). Pixels of one surface are image
 neighbours; a surface elsewhere in the slab is separated by non-inlier pixels.
 """
 
@@ -14,9 +15,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import ndimage
 
-from perception.ransac import fit_plane_ransac, fit_plane_trimmed
+from perception import _kernels
+from perception.errors import PerceptionError
+from perception.ransac import _fit_plane_ransac
+from perception.types import index_view, points_view
 
 if TYPE_CHECKING:
     from perception.aoi import AoiCloud
@@ -48,8 +51,6 @@ Segmenter = Callable[
 points (or a :class:`BoardSegment`), or None when there is no board. Pass one as
 ``Perceiver(config, segmenter=...)``; the paper's heuristic is :func:`segment_board`."""
 
-_EIGHT = np.ones((3, 3), dtype=bool)
-
 
 def largest_component(
     rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int], keep: np.ndarray
@@ -64,24 +65,17 @@ def largest_component(
     Returns:
         (N,) bool, True for the points of the largest component (all False if none kept).
     """
-    kr, kc = rows[keep], cols[keep]
-    if kr.shape[0] == 0:
-        return np.zeros(rows.shape[0], dtype=bool)
-    # Label only the kept pixels' bounding box (the board is a fraction of the window).
-    r0, c0 = int(kr.min()), int(kc.min())
-    grid = np.zeros((int(kr.max()) - r0 + 1, int(kc.max()) - c0 + 1), dtype=bool)
-    kr -= r0
-    kc -= c0
-    grid[kr, kc] = True
-    labels, count = ndimage.label(grid, structure=_EIGHT)
-    if count == 1:
-        return keep.copy()
-    kept_labels = labels[kr, kc]
-    sizes = np.bincount(kept_labels, minlength=count + 1)
-    sizes[0] = 0
-    out = np.zeros(rows.shape[0], dtype=bool)
-    out[np.flatnonzero(keep)[kept_labels == int(np.argmax(sizes))]] = True
-    return out
+    n = np.shape(rows)[0] if np.ndim(rows) == 1 else -1
+    rows = index_view("rows", rows, n)
+    cols = index_view("cols", cols, n)
+    keep = index_view("keep", keep, n, np.bool_)
+    for name, idx, size in (("rows", rows, shape[0]), ("cols", cols, shape[1])):
+        if n and not (0 <= int(idx.min()) and int(idx.max()) < size):
+            raise PerceptionError(
+                f"{name} must lie in [0, {size}) (the window shape {tuple(shape)}); "
+                f"got [{int(idx.min())}, {int(idx.max())}]"
+            )
+    return _kernels.largest_component(rows, cols, keep)
 
 
 def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
@@ -90,10 +84,13 @@ def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
     Pass the plane fit's principal in-plane axes (the last two scatter eigenvectors),
     so the extent is measured along the board's own length and width (max − min of each).
     """
+    points = points_view("points", points)
+    axes = np.ascontiguousarray(in_plane_axes, dtype=np.float64)
+    if axes.ndim != 2 or axes.shape[0] != 3:
+        raise PerceptionError(f"in_plane_axes must be a (3, k) array; got {axes.shape}")
     if points.shape[0] < 2:
         return 0.0
-    proj = in_plane_axes.T @ points.T  # (2, N): contiguous rows reduce fast
-    return float(np.max(proj.max(axis=1) - proj.min(axis=1)))
+    return _kernels.planar_extent(points, axes)
 
 
 def segment_board(
@@ -110,7 +107,7 @@ def segment_board(
     the slab, so the inliers are re-selected with the refined plane while the board grows.
     ``lap(stage)`` (if given) is called after the "ransac" and "segment" stages.
     """
-    fit = fit_plane_ransac(
+    fit = _fit_plane_ransac(
         cloud.points,
         config.ransac_threshold_m,
         config.ransac_max_iterations,
@@ -123,17 +120,15 @@ def segment_board(
         lap("ransac")
     if fit is None or np.count_nonzero(fit.inliers) < config.min_plane_inliers:
         return None
-    board = largest_component(cloud.rows, cloud.cols, cloud.shape, fit.inliers)
-    n_board = int(np.count_nonzero(board))
+    board, n_board, normal, offset, in_plane = _kernels.grow_board(
+        cloud.points,
+        cloud.rows,
+        cloud.cols,
+        fit.inliers,
+        config.ransac_threshold_m,
+        config.min_plane_inliers,
+        config.ransac_refine_rounds,
+    )
     if n_board < config.min_plane_inliers:
         return None
-    normal, offset, in_plane = fit_plane_trimmed(cloud.points[board])
-    for _ in range(config.ransac_refine_rounds):
-        again = np.abs(cloud.points @ normal + offset) < config.ransac_threshold_m
-        grown = largest_component(cloud.rows, cloud.cols, cloud.shape, again)
-        n_grown = int(np.count_nonzero(grown))
-        if n_grown <= n_board:
-            break
-        board, n_board = grown, n_grown
-        normal, offset, in_plane = fit_plane_trimmed(cloud.points[board])
-    return BoardSegment(mask=board, normal=normal, offset=offset, in_plane=in_plane)
+    return BoardSegment(mask=board, normal=normal, offset=float(offset), in_plane=in_plane)

@@ -62,6 +62,46 @@ def as_points(name: str, value: object) -> np.ndarray:
     return arr
 
 
+def points_view(name: str, value: object, min_rows: int = 0) -> np.ndarray:
+    """``value`` as a C-contiguous float64 ``(N >= min_rows, 3)`` array, without a copy when
+    it already is one, or raise naming ``name``. The compiled kernels index without bounds
+    checks, so everything they get passes through these ``*_view`` checks first."""
+    try:
+        arr = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise PerceptionError(
+            f"{name} must be an (N, 3) array of floats; got {_describe(value)}"
+        ) from exc
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < min_rows:
+        rows = "N" if min_rows == 0 else f"N >= {min_rows}"
+        raise PerceptionError(f"{name} must be an ({rows}, 3) array of floats; got {arr.shape}")
+    return arr
+
+
+def vector_view(name: str, value: object, length: int = 3) -> np.ndarray:
+    """``value`` as a C-contiguous float64 ``(length,)`` array (no copy when it is one)."""
+    try:
+        arr = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise PerceptionError(
+            f"{name} must be a ({length},) array of floats; got {_describe(value)}"
+        ) from exc
+    if arr.shape != (length,):
+        raise PerceptionError(f"{name} must be a ({length},) array of floats; got {arr.shape}")
+    return arr
+
+
+def index_view(name: str, value: object, length: int, dtype: type = np.int64) -> np.ndarray:
+    """``value`` as a C-contiguous 1-D array of ``length`` entries of ``dtype`` (int64 pixel
+    indices or bool masks), or raise naming ``name``."""
+    arr = np.asarray(value)
+    kind = "b" if dtype is np.bool_ else "iu"
+    if arr.shape != (length,) or arr.dtype.kind not in kind:
+        what = "bool" if dtype is np.bool_ else "integer"
+        raise PerceptionError(f"{name} must be a ({length},) {what} array; got {_describe(value)}")
+    return np.ascontiguousarray(arr, dtype=dtype)
+
+
 class Status(enum.Enum):
     """Outcome of one :meth:`Perceiver.update`; only ``OK`` carries a grasp."""
 
