@@ -71,7 +71,7 @@ def _run_one(job: tuple[str, int], record_failures: str | None = None) -> dict[s
 
 def read_records(path: Path) -> list[dict[str, Any]]:
     """The records of a JSON-lines file (a torn last line from a killed run is skipped)."""
-    records = []
+    records: list[dict[str, Any]] = []
     if not path.exists():
         return records
     for line in path.read_text().splitlines():

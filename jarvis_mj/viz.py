@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import uuid
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import mujoco
 import numpy as np
@@ -44,6 +44,8 @@ if TYPE_CHECKING:
 __all__ = ["Recorder", "blueprint"]
 
 TIMELINE = "sim_time"
+PlayState = Literal["paused", "playing", "following"]
+"""Initial state of the viewer's time panel."""
 WORLD = "world"
 AXIS_LENGTH_M = 0.08
 _AXIS_COLORS = np.array([[230, 40, 40], [40, 200, 40], [40, 90, 230]], dtype=np.uint8)
@@ -60,7 +62,7 @@ _METRICS = {
 _PERCEPTION_ENTITIES = ("aoi", "aoi_points", "target_points", "forearm", "hand_sphere", "grasp")
 
 
-def blueprint(play_state: str | None = None) -> rrb.Blueprint:
+def blueprint(play_state: PlayState | None = None) -> rrb.Blueprint:
     """The viewer layout for debugging a handoff.
 
     A large 3D view of ``world`` on the left; on the right, the depth image (``world/camera``),
@@ -166,7 +168,7 @@ class Recorder:
         spawn: bool = False,
         application_id: str = "jarvis_mj",
         *,
-        play_state: str | None = None,
+        play_state: PlayState | None = None,
         depth_every: int = 3,
         depth_stride: int = 2,
         pose_batch: int = 15,

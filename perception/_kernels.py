@@ -90,6 +90,59 @@ def crop_window(
 
 
 @_jit
+def aoi_window(
+    box_lo: np.ndarray,
+    box_hi: np.ndarray,
+    wfc: np.ndarray,
+    intr: np.ndarray,
+    width: int,
+    height: int,
+    min_z: float,
+) -> tuple[bool, int, int, int, int, float, float]:
+    """The pixel window (r0, r1, c0, c1) the box [box_lo, box_hi] (world) projects to,
+    clipped to the image, and the optical-depth span (z_min, z_max) of its corners.
+    ``ok`` is False when a corner is at or behind ``min_z`` (or NaN) or the window misses
+    the image. A pixel (r, c) covers [c − 0.5, c + 0.5), so the corner span is rounded
+    outward."""
+    z_min = math.inf
+    z_max = -math.inf
+    u_min = v_min = math.inf
+    u_max = v_max = -math.inf
+    for i in range(8):
+        x = box_hi[0] if i & 1 else box_lo[0]
+        y = box_hi[1] if i & 2 else box_lo[1]
+        z = box_hi[2] if i & 4 else box_lo[2]
+        dx, dy, dz = x - wfc[0, 3], y - wfc[1, 3], z - wfc[2, 3]
+        # p_c = Rᵀ (p_w − t)
+        xc = wfc[0, 0] * dx + wfc[1, 0] * dy + wfc[2, 0] * dz
+        yc = wfc[0, 1] * dx + wfc[1, 1] * dy + wfc[2, 1] * dz
+        zc = wfc[0, 2] * dx + wfc[1, 2] * dy + wfc[2, 2] * dz
+        if not zc > min_z:  # also catches NaN
+            return False, 0, 0, 0, 0, 0.0, 0.0
+        z_min = min(z_min, zc)
+        z_max = max(z_max, zc)
+        u = xc * (intr[0] / zc)
+        v = yc * (intr[1] / zc)
+        u_min, u_max = min(u_min, u), max(u_max, u)
+        v_min, v_max = min(v_min, v), max(v_max, v)
+    if not (
+        math.isfinite(u_min)
+        and math.isfinite(u_max)
+        and math.isfinite(v_min)
+        and math.isfinite(v_max)
+    ):
+        return False, 0, 0, 0, 0, 0.0, 0.0
+    # clamped in floating point first, so a corner far outside cannot overflow the ints
+    c0 = max(math.floor(min(max(u_min + intr[2] + 0.5, -1.0), width + 1.0)), 0)
+    c1 = min(math.floor(min(max(u_max + intr[2] + 0.5, -1.0), width + 1.0)) + 1, width)
+    r0 = max(math.floor(min(max(v_min + intr[3] + 0.5, -1.0), height + 1.0)), 0)
+    r1 = min(math.floor(min(max(v_max + intr[3] + 0.5, -1.0), height + 1.0)) + 1, height)
+    if c0 >= c1 or r0 >= r1:
+        return False, 0, 0, 0, 0, 0.0, 0.0
+    return True, r0, r1, c0, c1, z_min, z_max
+
+
+@_jit
 def score_hypotheses(
     points: np.ndarray, idx: np.ndarray, stride: int, threshold: float
 ) -> tuple[int, np.ndarray, float]:

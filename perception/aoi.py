@@ -37,7 +37,7 @@ def aoi_box(elbow: np.ndarray, hand: np.ndarray, size_m: float, offset_m: float)
     v = hand - np.asarray(elbow, float)
     u = v / math.sqrt(v @ v)
     half = size_m / 2
-    return Box(center=hand + offset_m * u, half_size=(half, half, half))
+    return Box(center=hand + offset_m * u, half_size=np.array((half, half, half)))
 
 
 def camera_from_world(world_from_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -108,37 +108,31 @@ def crop_aoi(
             f"got {getattr(self_mask, 'shape', None)} {getattr(self_mask, 'dtype', None)}"
         )
     wfc = frame.world_from_camera
-    rot = wfc[:3, :3]
-    # corners in the optical frame: p_c = Rᵀ (p_w − t), one (8, 3) product
-    pc = (box.corners() - wfc[:3, 3]) @ rot
-    z = pc[:, 2]
-    z_min, z_max = float(z.min()), float(z.max())
-    if not z_min > _MIN_Z_M:  # also catches NaN
-        return None
     k = frame.intrinsics
-    u = pc[:, 0] * (k.fx / z)
-    v = pc[:, 1] * (k.fy / z)
-    u_min, u_max, v_min, v_max = float(u.min()), float(u.max()), float(v.min()), float(v.max())
-    if not all(map(math.isfinite, (u_min, u_max, v_min, v_max))):
+    intr = np.array((k.fx, k.fy, k.cx, k.cy))
+    lo = box.center - box.half_size
+    hi = box.center + box.half_size
+    ok, r0, r1, c0, c1, z_min, z_max = _kernels.aoi_window(
+        lo, hi, wfc, intr, k.width, k.height, _MIN_Z_M
+    )
+    if not ok:
         return None
-    # Pixel (r, c) covers [c - 0.5, c + 0.5): round the corner span outward.
-    c0 = max(math.floor(u_min + k.cx + 0.5), 0)
-    c1 = min(math.floor(u_max + k.cx + 0.5) + 1, k.width)
-    r0 = max(math.floor(v_min + k.cy + 0.5), 0)
-    r1 = min(math.floor(v_max + k.cy + 0.5) + 1, k.height)
-    if c0 >= c1 or r0 >= r1:
-        return None
-    window = (r0, r1, c0, c1)
-    sub = frame.depth_m[r0:r1, c0:c1]
     # Only depths the cube can have pass (this drops the background before any
     # arithmetic). NaN fails both comparisons, inf the upper one, 0 and negatives the lower.
     z_lo = max(depth_min_m, z_min)
     z_hi = min(depth_max_m, z_max)
-    lo = box.center - box.half_size
-    hi = box.center + box.half_size
     mask = _NO_MASK if self_mask is None else self_mask[r0:r1, c0:c1]
-    intr = np.array((k.fx, k.fy, k.cx, k.cy))
     pts, rows, cols = _kernels.crop_window(
-        sub, mask, self_mask is not None, r0, c0, intr, wfc, lo, hi, z_lo, z_hi
+        frame.depth_m[r0:r1, c0:c1],
+        mask,
+        self_mask is not None,
+        r0,
+        c0,
+        intr,
+        wfc,
+        lo,
+        hi,
+        z_lo,
+        z_hi,
     )
-    return AoiCloud(points=pts, rows=rows, cols=cols, window=window)
+    return AoiCloud(points=pts, rows=rows, cols=cols, window=(r0, r1, c0, c1))
