@@ -6,6 +6,9 @@ flying pixels). Open3D: full-frame ``PointCloud.create_from_depth_image`` → Ao
 an ``AxisAlignedBoundingBox`` → ``segment_plane(0.005, 3, 1000)`` → ``KDTreeFlann`` nearest
 inlier to the paper's projected extended point. Errors are against the analytic truth.
 
+``ours_first_update_s`` is the process's first update, which loads the compiled kernels
+(or compiles them, ~10 s, when numba's cache next to ``perception/_kernels.py`` is empty).
+
 Writes ``bench/results/perception.json``. Open3D is optional (``pip install open3d``; needs
 Debian's ``libusb-1.0-0``); without it the Open3D keys are null.
 """
@@ -93,6 +96,11 @@ def main() -> None:
     if o3d is not None:
         o3d.utility.random.seed(0)
         o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+    # The first update loads the compiled kernels (numba's on-disk cache; compiles them
+    # when there is none yet): a once-per-process cost, reported, not part of the latency.
+    t0 = time.perf_counter()
+    perceiver.update(scenes[0].frame, scenes[0].skeleton)
+    first_update_s = time.perf_counter() - t0
     for sc in scenes:  # warm-up
         perceiver.reset()
         perceiver.update(sc.frame, sc.skeleton)
@@ -136,6 +144,7 @@ def main() -> None:
         "open3d_grasp_err_mm": float(np.median(o3d_g)) if o3d_g else None,
         "open3d_normal_err_p95_deg": percentile(o3d_n, 95) if o3d_n else None,
         "open3d_grasp_err_p95_mm": percentile(o3d_g, 95) if o3d_g else None,
+        "ours_first_update_s": first_update_s,
         "open3d_version": o3d.__version__ if o3d is not None else None,
         "frames": len(ours_ms),
         "machine": machine(),
