@@ -1,7 +1,7 @@
 """Run the perception module on a saved depth frame: no simulator, as with a real Kinect.
 
-``perception`` is pure numpy/scipy; all it needs is a depth image with the camera's calibration
-and the skeleton tracker's elbow and hand for the same instant. This script loads them from
+``perception`` needs no simulator (numpy, scipy, numba); all it needs is a depth image with
+the camera's calibration and the skeleton tracker's elbow and hand for the same instant. This script loads them from
 ``examples/data/kinect_frame.npz`` (a frame rendered once by ``examples/data/make_frame.py``;
 replace it with your own sensor's data in the same layout) and prints what perception found.
 
