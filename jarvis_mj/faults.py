@@ -22,8 +22,8 @@ The expected safe behaviour of each fault, and the test that shows it
   out without contact.
 * ``withdraw_on_close``: when the controller first enters CLOSE the person pulls the board back
   (the ``withdraw`` motion: retract, wait ``withdraw_hold_s``, offer again) -> no contact; the
-  gripper closes on nothing and the robot retreats out of the way (measured: it reads the hand
-  moving away as a release and goes to HOLD with an empty gripper, so the episode times out).
+  gripper closes on nothing, which its driver angle shows (``missed``): it opens, backs off,
+  waits ``retry_after_s`` for the person to offer again, and takes the board then.
 * ``camera_bump_deg``: the extrinsics perception is given are rotated by this angle about a
   seeded random axis (the camera was knocked after calibration) -> no contact; the grasp may
   miss (a timeout is acceptable and reported).

@@ -58,6 +58,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "close_timeout_s": (0.0, 10.0, False),
     "gripper_still_rad_s": (0.0, 10.0, False),
     "gripper_open_rad": (0.0, 0.8, True),
+    "gripper_empty_rad": (0.0, 0.8, True),
     "release_distance_m": (0.0, 1.0, False),
     "release_untracked_s": (0.0, 10.0, False),
     "release_wait_timeout_s": (0.0, 60.0, False),
@@ -115,6 +116,10 @@ class ControllerConfig:
         close_min_s, close_timeout_s: CLOSE lasts at least / at most this long [s].
         gripper_still_rad_s: the driver joint counts as stopped below this speed [rad/s].
         gripper_open_rad: the driver joint counts as open below this angle [rad].
+        gripper_empty_rad: a closed gripper whose driver joint is past this angle holds
+            nothing: the fingers closed beyond where a board stops them, as the gripper's
+            own object detection reports it; the grasp is "missed" and retried like an
+            unreachable one (0.8, the end of the driver's range, turns the check off) [rad].
         release_distance_m: release evidence: the hand's distance to the latched grasp point
             grew by more than this since the latch [m].
         release_untracked_s: release evidence: the hand not tracked this long [s].
@@ -167,6 +172,7 @@ class ControllerConfig:
     close_timeout_s: float = 2.0
     gripper_still_rad_s: float = 0.05
     gripper_open_rad: float = 0.05
+    gripper_empty_rad: float = 0.778
     release_distance_m: float = 0.08
     release_untracked_s: float = 0.5
     release_wait_timeout_s: float = 3.0

@@ -152,6 +152,7 @@ class HandoffController:
         self._rejected: np.ndarray | None = None
         self._rejected_t = -math.inf
         self._retries = 0
+        self._missed_t = -math.inf  # when the gripper last closed on nothing
         self._offer_track: collections.deque[tuple[float, np.ndarray]] = collections.deque()
         self._prev_driver: float | None = None
         self._best_err, self._best_t = math.inf, 0.0
@@ -290,6 +291,9 @@ class HandoffController:
             return False
         if not self._offer_settled():
             return False
+        if t - self._missed_t <= self.config.retry_after_s:
+            # The person has just pulled the board away: let them offer it again first.
+            return False
         if self._rejected is not None and self._filter.position is not None:
             if np.linalg.norm(self._filter.position - self._rejected) > 0.05:
                 self._rejected, self._retries = None, 0  # a new target
@@ -310,7 +314,9 @@ class HandoffController:
             # The person would not let go: leave this offer alone until it changes.
             self._rejected, self._rejected_t = self._filter.position.copy(), t
             self._retries = self.config.max_retries
-        if reason == "unreachable" and self._filter.position is not None:
+        if reason == "missed":
+            self._missed_t = t
+        if reason in ("unreachable", "missed") and self._filter.position is not None:
             if self._rejected is not None:
                 self._retries += 1
             self._rejected = self._filter.position.copy()
@@ -425,10 +431,13 @@ class HandoffController:
                 if self._prev_driver is None
                 else abs(driver - self._prev_driver) / cfg.dt_s
             )
-            if in_phase >= cfg.close_min_s and speed < cfg.gripper_still_rad_s:
-                self._enter(Phase.RELEASE_WAIT, "gripper_closed", t)
-            elif in_phase >= cfg.close_timeout_s:
-                self._enter(Phase.RELEASE_WAIT, "close_timeout", t)
+            still = in_phase >= cfg.close_min_s and speed < cfg.gripper_still_rad_s
+            if still or in_phase >= cfg.close_timeout_s:
+                if driver > cfg.gripper_empty_rad:
+                    # The fingers closed past where a board stops them: nothing is held
+                    # (the gripper's own "no object detected"). Open, back off, try again.
+                    return self._back_off("missed", t, tcp_p)
+                self._enter(Phase.RELEASE_WAIT, "gripper_closed" if still else "close_timeout", t)
         elif ph is Phase.RELEASE_WAIT:
             assert self._filter.position is not None
             if self._hand is not None and self._latch_hand_dist is None:

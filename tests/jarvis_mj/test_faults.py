@@ -173,25 +173,20 @@ def test_yank_mid_approach_moves_the_board_and_the_robot_replans() -> None:
     assert result.outcome == "success", (result.outcome, result.reason, obs.texts())
 
 
-def test_withdraw_on_close_no_contact_and_the_robot_gets_out_of_the_way() -> None:
-    ep = _short(build_episode("faults_withdraw_close", 0), 8.0)
-    hand = ep.model.site(SceneNames().hand_site).id
-    pinch = ep.model.site(SceneNames().pinch_site).id
-    obs = Events(
-        lambda e, c: (
-            c.phase.name,
-            float(np.linalg.norm(e.data.site_xpos[pinch] - e.data.site_xpos[hand])),
-        )
-    )
+def test_withdraw_on_close_is_a_miss_then_the_board_is_taken_on_the_next_offer() -> None:
+    ep = build_episode("faults_withdraw_close", 0)
+    obs = Events()
     result = ep.run(obs)
     _no_contact(result)
     assert result.faults_injected == {"withdraw_on_close": 1}
-    assert ep.scorer.released_at is None  # the person kept the board
-    phases = [p for p, _ in obs.samples]
-    close = phases.index("CLOSE")
-    assert set(phases[close:]) - {"CLOSE"} <= {"RELEASE_WAIT", "RETREAT", "HOLD", "BACK_OFF"}
-    assert phases[-1] in ("RETREAT", "HOLD", "BACK_OFF", "WAIT"), phases[-1]
-    assert obs.samples[-1][1] > obs.samples[close][1] + 0.1  # robot and hand far apart
+    phases = [t for t in obs.texts() if t.startswith("phase: ")]
+    close = phases.index("phase: CLOSE (at_grasp)")
+    # The fingers closed on nothing (past where a board stops them): a miss, not a release.
+    assert phases[close + 1] == "phase: BACK_OFF (missed)", phases[close:]
+    # The person offers again; the second grasp holds the board.
+    assert phases.count("phase: CLOSE (at_grasp)") == 2, phases
+    assert "phase: RELEASE_WAIT (gripper_closed)" in phases[close + 1 :], phases
+    assert result.outcome == "success", (result.outcome, result.reason, phases)
 
 
 def test_camera_bump_no_contact() -> None:

@@ -204,3 +204,26 @@ def test_ready_pose_points_forward() -> None:
     cmd = c.step(np.r_[c.ready_q, 0.0], None, 0.0)
     assert cmd.arm_q_target.shape == (6,) and cmd.tcp_target.shape == (4, 4)
     assert cmd.ik_ms > 0.0 and cmd.clearance_m == math.inf
+
+
+def test_closing_on_nothing_is_a_miss_and_retried_after_a_pause() -> None:
+    # Nothing between the pads: the driver closes to the end of its range, past
+    # gripper_empty_rad, where a board would have stopped it (0.35 rad in this loop).
+    loop = KinematicLoop(make_controller(), board_stop_rad=0.8)
+    cfg = loop.c.config
+    tr = loop.run(lambda t, lp: offer(), 8.0, until=lambda c: c.phase is Phase.BACK_OFF)
+    assert tr.phases() == ["APPROACH", "GRASP", "CLOSE", "BACK_OFF"]
+    j = tr.first("BACK_OFF")
+    assert tr.commands[j].reason == "missed" and tr.commands[j].gripper == 0.0
+    # The offer is still there, yet the robot waits retry_after_s before approaching again.
+    loop.run(lambda t, lp: offer(), cfg.retry_after_s + 3.0, until=lambda c: c.phase is Phase.GRASP)
+    k = next(i for i in range(j, len(tr.commands)) if tr.commands[i].phase is Phase.APPROACH)
+    assert tr.times[k] - tr.times[j] > cfg.retry_after_s
+    assert tr.commands[-1].phase is Phase.GRASP  # and it does try again
+
+
+def test_closing_on_the_board_is_not_a_miss(nominal: KinematicLoop) -> None:
+    tr = nominal.trace
+    close_end = tr.first("RELEASE_WAIT")
+    assert tr.commands[close_end].reason == "gripper_closed"
+    assert nominal.board_stop < nominal.c.config.gripper_empty_rad
