@@ -98,15 +98,31 @@ def crop_aoi(
         The AoI cloud (possibly with zero points), or None when any AoI corner is behind
         the camera or the window misses the image (AOI_OUT_OF_VIEW).
     """
+    check_self_mask(self_mask, frame.depth_m.shape)
+    return _crop_aoi(frame, box, depth_min_m, depth_max_m, self_mask)
+
+
+def check_self_mask(self_mask: np.ndarray | None, shape: tuple[int, ...]) -> None:
+    """Raise PerceptionError unless ``self_mask`` is None or a bool array of ``shape``."""
     if self_mask is not None and not (
         isinstance(self_mask, np.ndarray)
         and self_mask.dtype == np.bool_
-        and self_mask.shape == frame.depth_m.shape
+        and self_mask.shape == shape
     ):
         raise PerceptionError(
-            f"self_mask must be a {frame.depth_m.shape} bool array matching depth_m; "
+            f"self_mask must be a {shape} bool array matching depth_m; "
             f"got {getattr(self_mask, 'shape', None)} {getattr(self_mask, 'dtype', None)}"
         )
+
+
+def _crop_aoi(
+    frame: DepthFrame,
+    box: Box,
+    depth_min_m: float,
+    depth_max_m: float,
+    self_mask: np.ndarray | None,
+) -> AoiCloud | None:
+    """:func:`crop_aoi` with ``self_mask`` already checked (the Perceiver checks it once)."""
     wfc = frame.world_from_camera
     k = frame.intrinsics
     intr = np.array((k.fx, k.fy, k.cx, k.cy))

@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from perception.aoi import aoi_box, crop_aoi
+from perception.aoi import _crop_aoi, aoi_box, check_self_mask
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
 from perception.grasp import _grasp_frame
@@ -227,17 +227,7 @@ class Perceiver:
             raise PerceptionError(f"frame must be a DepthFrame; got {type(frame).__name__}")
         if not isinstance(skeleton, Skeleton):
             raise PerceptionError(f"skeleton must be a Skeleton; got {type(skeleton).__name__}")
-        if self_mask is not None:
-            shape = frame.depth_m.shape
-            if not (
-                isinstance(self_mask, np.ndarray)
-                and self_mask.dtype == np.bool_
-                and self_mask.shape == shape
-            ):
-                got = getattr(self_mask, "shape", None), getattr(self_mask, "dtype", None)
-                raise PerceptionError(
-                    f"self_mask must be a {shape} bool array matching depth_m; got {got}"
-                )
+        check_self_mask(self_mask, frame.depth_m.shape)
         cfg = self.config
         timings: dict[str, float] = {}
         clock = [t_start]
@@ -275,7 +265,7 @@ class Perceiver:
             return done(Status.HAND_NOT_OFFERED, **common)
 
         # 2. ROI crop
-        cloud = crop_aoi(frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask)
+        cloud = _crop_aoi(frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask)
         lap("crop")
         if cloud is None:
             return done(Status.AOI_OUT_OF_VIEW, **common)

@@ -39,25 +39,7 @@ def _describe(value: object) -> str:
 
 def as_vector(name: str, value: object, length: int = 3) -> np.ndarray:
     """Return ``value`` as a read-only float64 ``(length,)`` copy or raise naming ``name``."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise PerceptionError(
-            f"{name} must be a ({length},) array of floats; got {_describe(value)}"
-        ) from exc
-    if arr.shape != (length,):
-        raise PerceptionError(f"{name} must be a ({length},) array of floats; got {arr.shape}")
-    arr.flags.writeable = False
-    return arr
-
-
-def as_points(name: str, value: object) -> np.ndarray:
-    """Return ``value`` as a read-only float64 ``(N, 3)`` copy or raise naming ``name``."""
-    arr = np.array(value, dtype=np.float64)
-    if arr.size == 0:
-        arr = arr.reshape(0, 3)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise PerceptionError(f"{name} must be an (N, 3) array of floats; got {arr.shape}")
+    arr = vector_view(name, value, length).copy()
     arr.flags.writeable = False
     return arr
 
