@@ -21,6 +21,7 @@ The paper fits a plane with RANSAC (PCL) and keeps its inliers. Made exact here:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,6 +138,19 @@ def fit_plane_ransac(
         The refit plane and its inliers, or None with fewer than 3 points or when every
         sample was degenerate (collinear or repeated points).
     """
+    for name, value in (
+        ("max_iterations", max_iterations),
+        ("batch_size", batch_size),
+        ("score_points", score_points),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+            raise PerceptionError(f"{name} must be an integer >= 1; got {value!r}")
+    if not (
+        isinstance(threshold_m, float | int) and math.isfinite(threshold_m) and threshold_m > 0
+    ):
+        raise PerceptionError(f"threshold_m must be a finite number > 0; got {threshold_m!r}")
+    if not (isinstance(confidence, float | int) and 0 < confidence < 1):
+        raise PerceptionError(f"confidence must be in (0, 1); got {confidence!r}")
     return _fit_plane_ransac(
         _as_points(points), threshold_m, max_iterations, confidence, rng, batch_size, score_points
     )

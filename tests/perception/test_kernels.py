@@ -705,3 +705,28 @@ def test_largest_component_rejects_pixels_outside_shape_without_crashing() -> No
         proc.returncode,
         proc.stderr[-2000:],
     )
+
+
+@pytest.mark.parametrize(
+    ("name", "kwargs"),
+    [
+        ("max_iterations", {"max_iterations": 0}),
+        ("max_iterations", {"max_iterations": -5}),
+        ("batch_size", {"batch_size": 0}),  # would never advance
+        ("score_points", {"score_points": 0}),
+        ("threshold_m", {"threshold_m": 0.0}),
+        ("threshold_m", {"threshold_m": float("nan")}),
+        ("confidence", {"confidence": 1.0}),
+    ],
+)
+def test_ransac_parameters_are_checked(name: str, kwargs: dict) -> None:
+    args = {
+        "threshold_m": 0.005,
+        "max_iterations": 50,
+        "confidence": 0.99,
+        "batch_size": 8,
+        "score_points": 64,
+    } | kwargs
+    points = np.random.default_rng(0).normal(size=(40, 3))
+    with pytest.raises(PerceptionError, match=rf"\b{name}\b"):
+        fit_plane_ransac(points, rng=np.random.default_rng(0), **args)
