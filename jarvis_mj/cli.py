@@ -102,9 +102,10 @@ def _episode(args: argparse.Namespace) -> int:
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    handover = "-" if result.time_to_handover_s is None else f"{result.time_to_handover_s:.2f}"
     print(
         f"{result.scenario} seed {result.seed}: {result.outcome} ({result.reason}); "
-        f"handover {result.time_to_handover_s if result.time_to_handover_s is not None else '-'} s, "
+        f"handover {handover} s, "
         f"min clearance {1000 * result.min_clearance_m:.0f} mm, sim {result.sim_s:.1f} s in "
         f"{result.wall_s:.1f} s wall"
     )
