@@ -1,6 +1,8 @@
 """Jarvis perception: forearm obstacle and board grasp from a depth frame and a skeleton.
 
-numpy/scipy with numba-compiled inner loops (``perception/_kernels.py``); never imports
+numpy/scipy with numba-compiled inner loops, each stage's in a private module beside it
+(``perception/_aoi_kernels.py``, ``_ransac_kernels.py``, ``_segment_kernels.py``,
+``_grasp_kernels.py``; the shared decorator and rules in ``_jit.py``); never imports
 mujoco or rerun, so it runs unchanged on a real sensor.
 See ``perception/README.md`` for the paper → code map.
 """

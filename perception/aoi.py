@@ -10,7 +10,7 @@
   and pixels of the robot's own body (``self_mask``) are dropped, then points outside the
   cube. The window's pixel indices are kept so segmentation can use image-grid
   connectivity. The result is identical to crop-after-deprojection; the cost is the
-  window's, not the frame's (one compiled pass, :func:`perception._kernels.crop_window`).
+  window's, not the frame's (one compiled pass, :func:`perception._aoi_kernels.crop_window`).
 """
 
 from __future__ import annotations
@@ -20,11 +20,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception import _kernels
+from perception import _aoi_kernels
 from perception.errors import PerceptionError
 from perception.types import Box, DepthFrame
 
-__all__ = ["AoiCloud", "aoi_box", "camera_from_world", "crop_aoi", "project_points"]
+__all__ = [
+    "AoiCloud",
+    "aoi_box",
+    "camera_from_world",
+    "check_self_mask",
+    "crop_aoi",
+    "crop_aoi_unchecked",
+    "project_points",
+]
 
 _MIN_Z_M = 1e-6  # a corner at or behind this z [m] in the optical frame is "behind"
 _NO_MASK = np.zeros((1, 1), dtype=bool)
@@ -99,7 +107,7 @@ def crop_aoi(
         the camera or the window misses the image (AOI_OUT_OF_VIEW).
     """
     check_self_mask(self_mask, frame.depth_m.shape)
-    return _crop_aoi(frame, box, depth_min_m, depth_max_m, self_mask)
+    return crop_aoi_unchecked(frame, box, depth_min_m, depth_max_m, self_mask)
 
 
 def check_self_mask(self_mask: np.ndarray | None, shape: tuple[int, ...]) -> None:
@@ -115,20 +123,25 @@ def check_self_mask(self_mask: np.ndarray | None, shape: tuple[int, ...]) -> Non
         )
 
 
-def _crop_aoi(
+def crop_aoi_unchecked(
     frame: DepthFrame,
     box: Box,
     depth_min_m: float,
     depth_max_m: float,
     self_mask: np.ndarray | None,
 ) -> AoiCloud | None:
-    """:func:`crop_aoi` with ``self_mask`` already checked (the Perceiver checks it once)."""
+    """Fast path of :func:`crop_aoi` (same arguments and result) that skips the input check.
+
+    The caller guarantees that ``self_mask`` is None or an (H, W) bool array matching
+    ``frame.depth_m`` (:func:`check_self_mask`; the Perceiver checks it once per frame). A
+    wrong one is not caught here and may crash the compiled crop.
+    """
     wfc = frame.world_from_camera
     k = frame.intrinsics
     intr = np.array((k.fx, k.fy, k.cx, k.cy))
     lo = box.center - box.half_size
     hi = box.center + box.half_size
-    ok, r0, r1, c0, c1, z_min, z_max = _kernels.aoi_window(
+    ok, r0, r1, c0, c1, z_min, z_max = _aoi_kernels.aoi_window(
         lo, hi, wfc, intr, k.width, k.height, _MIN_Z_M
     )
     if not ok:
@@ -138,7 +151,7 @@ def _crop_aoi(
     z_lo = max(depth_min_m, z_min)
     z_hi = min(depth_max_m, z_max)
     mask = _NO_MASK if self_mask is None else self_mask[r0:r1, c0:c1]
-    pts, rows, cols = _kernels.crop_window(
+    pts, rows, cols = _aoi_kernels.crop_window(
         frame.depth_m[r0:r1, c0:c1],
         mask,
         self_mask is not None,

@@ -30,13 +30,14 @@ import math
 
 import numpy as np
 
-from perception import _kernels
+from perception import _grasp_kernels
 from perception.errors import PerceptionError
 from perception.types import CameraIntrinsics, GraspFrame, Plane, points_view, vector_view
 
 __all__ = [
     "grasp_axes",
     "grasp_frame",
+    "grasp_frame_unchecked",
     "grasp_point",
     "grasp_query_point",
     "half_pixel_m",
@@ -76,7 +77,7 @@ def grasp_axes(
         camera_origin: (3,) camera position in the world [m] (fixes the normal's sign).
         centroid: (3,) board centroid [m] (sign rule and fallback direction).
     """
-    return _kernels.grasp_axes(
+    return _grasp_kernels.grasp_axes(
         _vec(normal, "normal"),
         _vec(elbow, "elbow"),
         _vec(hand, "hand"),
@@ -101,7 +102,7 @@ def grasp_query_point(
     target point (M, 3) lies beyond it along the in-plane grasp ``z_axis`` (3,), the query
     is moved along ``z_axis`` to ``margin_m`` [m] beyond the furthest one.
     """
-    return _kernels.grasp_query_point(
+    return _grasp_kernels.grasp_query_point(
         plane.normal,
         plane.offset,
         _vec(elbow, "elbow"),
@@ -123,7 +124,7 @@ def slide_onto_plane(plane: Plane, points: np.ndarray, camera_origin: np.ndarray
     Depth noise displaces a point along its ray, so this removes it exactly; orthogonal
     projection would leave an in-plane error of σ · tan(view angle).
     """
-    return _kernels.slide_points(
+    return _grasp_kernels.slide_points(
         points_view("points", points),
         plane.normal,
         plane.offset,
@@ -141,7 +142,7 @@ def half_pixel_m(
     """Half the spacing [m] of pixel-lattice lines parallel to an edge at ``point`` (3,)
     whose outward normal is ``direction`` (3,) — the mean inward offset of the outermost
     pixel sample of that edge."""
-    return _kernels.half_pixel_m(
+    return _grasp_kernels.half_pixel_m(
         _vec(point, "point"),
         _vec(direction, "direction"),
         _transform(world_from_camera),
@@ -170,7 +171,7 @@ def grasp_point(
     (their mean), ``p0`` gives the position *across* it; (4) the result is moved outward
     by half a pixel footprint (the mean inward offset of the outermost sample).
     """
-    return _kernels.grasp_point(
+    return _grasp_kernels.grasp_point(
         plane.normal,
         plane.offset,
         _targets(target_points),
@@ -209,7 +210,7 @@ def grasp_frame(
     """
     target_points = _targets(target_points)
     centroid = np.ones(target_points.shape[0]) @ target_points / target_points.shape[0]
-    return _grasp_frame(
+    return grasp_frame_unchecked(
         plane,
         target_points,
         centroid,
@@ -223,7 +224,7 @@ def grasp_frame(
     )
 
 
-def _grasp_frame(
+def grasp_frame_unchecked(
     plane: Plane,
     target_points: np.ndarray,
     centroid: np.ndarray,
@@ -235,8 +236,16 @@ def _grasp_frame(
     reach_margin_m: float,
     edge_band_m: float,
 ) -> GraspFrame:
-    """:func:`grasp_frame` with the board ``centroid`` (3,) already computed (Perceiver)."""
-    rotation, position = _kernels.grasp_frame(
+    """Fast path of :func:`grasp_frame` that skips every input check and takes the board
+    ``centroid`` (3,) [m] already computed (the Perceiver has it for the plane filter).
+
+    The caller guarantees float64 arrays of the shapes :func:`grasp_frame` checks:
+    ``target_points`` (M ≥ 1, 3), ``elbow``, ``hand`` and ``centroid`` (3,) (the mean of
+    ``target_points``, :func:`perception.ransac.centroid_unchecked`, as :func:`grasp_frame`
+    computes it), ``world_from_camera`` (4, 4). Wrong shapes are not caught and may crash
+    the compiled code. Other arguments and the result as :func:`grasp_frame`.
+    """
+    rotation, position = _grasp_kernels.grasp_frame(
         plane.normal,
         plane.offset,
         target_points,

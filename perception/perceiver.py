@@ -23,11 +23,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from perception.aoi import _crop_aoi, aoi_box, check_self_mask
+from perception.aoi import aoi_box, check_self_mask, crop_aoi_unchecked
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
-from perception.grasp import _grasp_frame
-from perception.ransac import _centroid, fit_plane_trimmed
+from perception.grasp import grasp_frame_unchecked
+from perception.ransac import centroid_unchecked, fit_plane_trimmed
 from perception.segment import BoardSegment, Segmenter, planar_extent, segment_board
 from perception.skeleton import (
     SkeletonFilter,
@@ -265,7 +265,7 @@ class Perceiver:
             return done(Status.HAND_NOT_OFFERED, **common)
 
         # 2. ROI crop
-        cloud = _crop_aoi(frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask)
+        cloud = crop_aoi_unchecked(frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask)
         lap("crop")
         if cloud is None:
             return done(Status.AOI_OUT_OF_VIEW, **common)
@@ -301,12 +301,12 @@ class Perceiver:
         measured = Plane(normal=normal, offset=offset, inlier_count=target.shape[0])
         if target.shape[0] < cfg.min_target_points or extent < cfg.min_target_extent_m:
             return done(Status.TARGET_TOO_SMALL, plane=measured, **common)
-        centroid = _centroid(target)
+        centroid = centroid_unchecked(target)
         plane = self._plane_filter.update(measured, centroid) if cfg.plane_filter else measured
         common["plane"] = plane
 
         # 4. grasp
-        grasp = _grasp_frame(
+        grasp = grasp_frame_unchecked(
             plane,
             target,
             centroid,

@@ -5,16 +5,16 @@ The paper fits a plane with RANSAC (PCL) and keeps its inliers. Made exact here:
 * minimal samples (point triplets) are drawn from the caller's seeded generator, all
   ``max_iterations`` of them in one ``rng.integers`` call (so a frame consumes the same
   amount of the stream whatever the data), and scored a batch at a time in a compiled
-  loop (:func:`perception._kernels.ransac_fit`) on an evenly strided subset of at most
-  ``score_points`` points (departure: preemptive scoring; 512 points estimate an inlier
-  ratio to ±2 %, and the final inliers are counted on all points);
+  loop (:func:`perception._ransac_kernels.ransac_fit`) on an evenly strided subset of at
+  most ``score_points`` points (departure: preemptive scoring; 512 points estimate an
+  inlier ratio to ±2 %, and the final inliers are counted on all points);
 * adaptive termination: after each batch, stop once
   ``k ≥ log(1 − confidence) / log(1 − w³)`` hypotheses have been scored, ``w`` being the
   best inlier ratio so far (the standard Fischler–Bolles bound);
 * the best hypothesis' inliers are refit by total least squares (the smallest
   eigenvector of their 3×3 scatter matrix, which equals the last right-singular vector
   of the centred points' SVD) and the inliers recomputed once with the refit plane. The
-  3×3 eigenproblem is solved in closed form (:func:`perception._kernels.eigh3`,
+  3×3 eigenproblem is solved in closed form (:func:`perception._ransac_kernels.eigh3`,
   trigonometric eigenvalues, cross-product eigenvectors; LAPACK's ``eigh`` only when the
   smallest eigenvalue is not separated), which agrees with LAPACK to ~1e-15.
 """
@@ -26,14 +26,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception import _kernels
+from perception import _ransac_kernels
 from perception.errors import PerceptionError
 from perception.types import index_view, points_view
 
 __all__ = [
     "PlaneFit",
+    "centroid_unchecked",
     "fit_plane_lstsq",
     "fit_plane_ransac",
+    "fit_plane_ransac_unchecked",
     "fit_plane_trimmed",
     "principal_axes",
 ]
@@ -67,13 +69,18 @@ def fit_plane_lstsq(points: np.ndarray) -> tuple[np.ndarray, float]:
 
 def _eigh3(scatter: np.ndarray) -> np.ndarray | None:
     """Eigenvectors (3, 3) of a symmetric 3×3 matrix, columns by ascending eigenvalue, in
-    closed form (:func:`perception._kernels.eigh3`); None when the smallest eigenvalue is
-    not clearly separated (the callers then use ``np.linalg.eigh``)."""
-    ok, vecs = _kernels.eigh3(np.ascontiguousarray(scatter, dtype=np.float64))
+    closed form (:func:`perception._ransac_kernels.eigh3`); None when the smallest
+    eigenvalue is not clearly separated (the callers then use ``np.linalg.eigh``)."""
+    ok, vecs = _ransac_kernels.eigh3(np.ascontiguousarray(scatter, dtype=np.float64))
     return vecs if ok else None
 
 
-def _centroid(points: np.ndarray) -> np.ndarray:
+def centroid_unchecked(points: np.ndarray) -> np.ndarray:
+    """Centroid (3,) [m] of (N ≥ 1, 3) float64 ``points``, without input checks.
+
+    The caller guarantees the shape (the Perceiver passes its board points); an empty
+    array gives NaN rather than an error.
+    """
     # ones @ P is one BLAS call; points.mean(axis=0) is a slow strided reduction.
     return np.ones(points.shape[0]) @ points / points.shape[0]
 
@@ -81,7 +88,7 @@ def _centroid(points: np.ndarray) -> np.ndarray:
 def principal_axes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centroid (3,) [m] and scatter eigenvectors (3, 3) of (N, 3) points, columns by
     ascending eigenvalue (column 0 is the total-least-squares plane normal)."""
-    return _kernels.principal(_as_points(points, 1), _NO_MASK, False)
+    return _ransac_kernels.principal(_as_points(points, 1), _NO_MASK, False)
 
 
 def fit_plane_trimmed(
@@ -109,7 +116,9 @@ def fit_plane_trimmed(
             raise PerceptionError("mask must select at least 3 points")
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0:
         raise PerceptionError(f"iterations must be an integer >= 0; got {iterations!r}")
-    normal, offset, in_plane = _kernels.trimmed_fit(points, mask, use, iterations, float(k_sigma))
+    normal, offset, in_plane = _ransac_kernels.trimmed_fit(
+        points, mask, use, iterations, float(k_sigma)
+    )
     return normal, float(offset), in_plane
 
 
@@ -151,12 +160,12 @@ def fit_plane_ransac(
         raise PerceptionError(f"threshold_m must be a finite number > 0; got {threshold_m!r}")
     if not (isinstance(confidence, float | int) and 0 < confidence < 1):
         raise PerceptionError(f"confidence must be in (0, 1); got {confidence!r}")
-    return _fit_plane_ransac(
+    return fit_plane_ransac_unchecked(
         _as_points(points), threshold_m, max_iterations, confidence, rng, batch_size, score_points
     )
 
 
-def _fit_plane_ransac(
+def fit_plane_ransac_unchecked(
     points: np.ndarray,
     threshold_m: float,
     max_iterations: int,
@@ -165,14 +174,20 @@ def _fit_plane_ransac(
     batch_size: int,
     score_points: int,
 ) -> PlaneFit | None:
-    """:func:`fit_plane_ransac` on points known to be (N, 3) float64, C-contiguous, finite
-    (the Perceiver's AoI cloud)."""
+    """Fast path of :func:`fit_plane_ransac` (same arguments and result) that skips every
+    input check.
+
+    The caller guarantees ``points`` is (N, 3) float64, C-contiguous and finite (an AoI
+    cloud from :func:`perception.aoi.crop_aoi` is) and the parameters are in the ranges
+    :func:`fit_plane_ransac` checks (a :class:`~perception.PerceptionConfig` validates
+    them). Draws the same samples from ``rng`` as :func:`fit_plane_ransac`.
+    """
     n = points.shape[0]
     if n < 3:
         return None
     stride = max(1, -(-n // score_points))
     triplets = rng.integers(0, n, size=(3, max_iterations))  # rows: a, b, c of each triplet
-    found, normal, offset, inliers, _ = _kernels.ransac_fit(
+    found, normal, offset, inliers, _ = _ransac_kernels.ransac_fit(
         points, triplets, stride, threshold_m, confidence, batch_size
     )
     if not found:

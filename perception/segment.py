@@ -3,9 +3,10 @@
 The paper "filters out any point not on that plane". Plane inliers alone also collect
 stray points that happen to lie in the plane's slab (a coplanar finger tip, clutter,
 flying pixels). Departure: keep only the largest 8-connected component of inlier pixels
-on the AoI's image window (one-pass union–find, :func:`perception._kernels.largest_component`;
-the tests check it against ``scipy.ndimage.label``). Pixels of one surface are image
-neighbours; a surface elsewhere in the slab is separated by non-inlier pixels.
+on the AoI's image window (one-pass union–find,
+:func:`perception._segment_kernels.largest_component`; the tests check it against
+``scipy.ndimage.label``). Pixels of one surface are image neighbours; a surface elsewhere
+in the slab is separated by non-inlier pixels.
 """
 
 from __future__ import annotations
@@ -16,9 +17,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from perception import _kernels
+from perception import _segment_kernels
 from perception.errors import PerceptionError
-from perception.ransac import _fit_plane_ransac
+from perception.ransac import fit_plane_ransac_unchecked
 from perception.types import index_view, points_view
 
 if TYPE_CHECKING:
@@ -75,7 +76,7 @@ def largest_component(
                 f"{name} must lie in [0, {size}) (the window shape {tuple(shape)}); "
                 f"got [{int(idx.min())}, {int(idx.max())}]"
             )
-    return _kernels.largest_component(rows, cols, keep)
+    return _segment_kernels.largest_component(rows, cols, keep)
 
 
 def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
@@ -90,7 +91,7 @@ def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
         raise PerceptionError(f"in_plane_axes must be a (3, k) array; got {axes.shape}")
     if points.shape[0] < 2:
         return 0.0
-    return _kernels.planar_extent(points, axes)
+    return _segment_kernels.planar_extent(points, axes)
 
 
 def segment_board(
@@ -107,7 +108,7 @@ def segment_board(
     the slab, so the inliers are re-selected with the refined plane while the board grows.
     ``lap(stage)`` (if given) is called after the "ransac" and "segment" stages.
     """
-    fit = _fit_plane_ransac(
+    fit = fit_plane_ransac_unchecked(
         cloud.points,
         config.ransac_threshold_m,
         config.ransac_max_iterations,
@@ -120,7 +121,7 @@ def segment_board(
         lap("ransac")
     if fit is None or np.count_nonzero(fit.inliers) < config.min_plane_inliers:
         return None
-    board, n_board, normal, offset, in_plane = _kernels.grow_board(
+    board, n_board, normal, offset, in_plane = _segment_kernels.grow_board(
         cloud.points,
         cloud.rows,
         cloud.cols,

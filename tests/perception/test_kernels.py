@@ -1,4 +1,4 @@
-"""The compiled kernels (``perception._kernels``) against independent numpy/scipy references.
+"""The compiled kernels (``perception._*_kernels``) against independent numpy/scipy references.
 
 Every public wrapper that calls a kernel is compared with a straightforward reference of
 its docstring: connected components against ``scipy.ndimage.label``, the window crop
@@ -24,7 +24,8 @@ from perception import (
     DepthFrame,
     PerceptionError,
     Plane,
-    _kernels,
+    _ransac_kernels,
+    _segment_kernels,
     aoi_box,
     crop_aoi,
     fit_plane_ransac,
@@ -551,7 +552,7 @@ def test_score_hypotheses_matches_numpy() -> None:
     idx = rng.integers(0, len(pts), (3, 64))
     idx[:, 5] = [0, 0, 1]  # a degenerate (repeated-point) triplet is skipped
     for stride in (1, 3, 7):
-        count, normal, offset = _kernels.score_hypotheses(pts, idx, stride, 0.004)
+        count, normal, offset = _ransac_kernels.score_hypotheses(pts, idx, stride, 0.004)
         counts = []
         for a, b, c in idx.T:
             n = np.cross(pts[b] - pts[a], pts[c] - pts[a])
@@ -567,8 +568,51 @@ def test_score_hypotheses_matches_numpy() -> None:
         n /= np.linalg.norm(n)
         np.testing.assert_allclose(normal, n, atol=1e-12)
         assert abs(offset + n @ pts[a]) < 1e-12
-    inl, k = _kernels.plane_inliers(pts, normal, offset, 0.004)
+    inl, k = _ransac_kernels.plane_inliers(pts, normal, offset, 0.004)
     assert k == inl.sum() and np.array_equal(inl, np.abs(pts @ normal + offset) < 0.004)
+
+
+def test_grow_board_matches_its_steps() -> None:
+    """``_segment_kernels.grow_board`` against its steps called one by one, bit for bit.
+
+    It calls ``plane_inliers`` and ``trimmed_fit`` from ``_ransac_kernels.py``, and numba's
+    disk cache only notices changes to grow_board's own file: after an edit of the RANSAC
+    kernels a stale cached grow_board still runs the old ones, and fails here.
+    """
+    thr, min_points, rounds = 0.005, 30, 3
+    grew = 0
+    # 3 hypotheses give rough planes whose inliers miss part of the board, so it grows
+    for seed, max_iterations in [(s, k) for s in range(6) for k in (200, 3)]:
+        sc = make_scene(seed, noise_m=0.0015, dropout=0.02, flying_pixels=0.05)
+        cloud = crop_aoi(
+            sc.frame, aoi_box(sc.skeleton.elbow, sc.skeleton.hand, 0.2, 0.07), 0.2, 6.0
+        )
+        assert cloud is not None
+        pts, rows, cols = cloud.points, cloud.rows, cloud.cols
+        fit = fit_plane_ransac(pts, thr, max_iterations, 0.99, np.random.default_rng(seed))
+        assert fit is not None
+        board, n_board, normal, offset, in_plane = _segment_kernels.grow_board(
+            pts, rows, cols, fit.inliers, thr, min_points, rounds
+        )
+        ref = largest_component(rows, cols, cloud.shape, fit.inliers)
+        n_ref = int(np.count_nonzero(ref))
+        assert n_ref >= min_points
+        ref_n, ref_d, ref_axes = fit_plane_trimmed(pts, 1, 2.5, ref)
+        for _ in range(rounds):
+            again, n_again = _ransac_kernels.plane_inliers(pts, ref_n, ref_d, thr)
+            if n_again <= n_ref:
+                break
+            grown = largest_component(rows, cols, cloud.shape, again)
+            if np.count_nonzero(grown) <= n_ref:
+                break
+            ref, n_ref = grown, int(np.count_nonzero(grown))
+            ref_n, ref_d, ref_axes = fit_plane_trimmed(pts, 1, 2.5, ref)
+            grew += 1
+        case = (seed, max_iterations)
+        assert np.array_equal(board, ref) and n_board == n_ref, case
+        assert np.array_equal(normal, ref_n) and offset == ref_d, case
+        assert np.array_equal(in_plane, ref_axes), case
+    assert grew > 0  # the re-selection rounds ran
 
 
 # --------------------------------------------------------------------------------------

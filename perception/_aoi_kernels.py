@@ -1,0 +1,134 @@
+"""Compiled loops of the AoI stage (:mod:`perception.aoi`); see :mod:`perception._jit`.
+
+* :func:`aoi_window` – the pixel window an AoI box projects to, and its depth span;
+* :func:`crop_window` – that window's deprojection, depth-range, self-mask and cube test
+  in one pass (replaces a valid-depth mask, ``flatnonzero``, deprojection, the rigid
+  transform and the cube test).
+
+No input checks: :func:`perception.aoi.crop_aoi` checks, then calls these.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from perception._jit import jit
+
+
+@jit
+def crop_window(
+    sub: np.ndarray,
+    mask: np.ndarray,
+    use_mask: bool,
+    r0: int,
+    c0: int,
+    intr: np.ndarray,
+    wfc: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    z_lo: float,
+    z_hi: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Deproject the window ``sub`` (h, w) z-depths [m] whose top-left pixel is (r0, c0).
+
+    ``intr`` = (fx, fy, cx, cy); ``wfc`` the (4, 4) world_from_camera; pixels outside
+    [z_lo, z_hi] (NaN, inf, 0 included) or True in ``mask`` (when ``use_mask``) are dropped,
+    then world points outside the box [lo, hi]. Returns (points (M, 3), rows (M,), cols (M,))
+    in row-major pixel order, rows/cols within the window.
+    """
+    h, w = sub.shape
+    inv_fx = 1.0 / intr[0]
+    inv_fy = 1.0 / intr[1]
+    cx, cy = intr[2], intr[3]
+    pts = np.empty((h * w, 3))
+    rows = np.empty(h * w, np.int64)
+    cols = np.empty(h * w, np.int64)
+    # The transform and bounds as scalars: stores into the outputs could alias arrays,
+    # so array entries would be reloaded on every pixel.
+    r00, r01, r02, t0 = wfc[0, 0], wfc[0, 1], wfc[0, 2], wfc[0, 3]
+    r10, r11, r12, t1 = wfc[1, 0], wfc[1, 1], wfc[1, 2], wfc[1, 3]
+    r20, r21, r22, t2 = wfc[2, 0], wfc[2, 1], wfc[2, 2], wfc[2, 3]
+    lo0, lo1, lo2 = lo[0], lo[1], lo[2]
+    hi0, hi1, hi2 = hi[0], hi[1], hi[2]
+    m = 0
+    for r in range(h):
+        yv = (r + r0 - cy) * inv_fy
+        for c in range(w):
+            z = np.float64(sub[r, c])
+            if not (z >= z_lo and z <= z_hi):  # NaN fails both, inf the upper, 0 the lower
+                continue
+            if use_mask and mask[r, c]:
+                continue
+            xc = (c + c0 - cx) * inv_fx * z
+            yc = yv * z
+            px = r00 * xc + r01 * yc + r02 * z + t0
+            if px < lo0 or px > hi0:
+                continue
+            py = r10 * xc + r11 * yc + r12 * z + t1
+            if py < lo1 or py > hi1:
+                continue
+            pz = r20 * xc + r21 * yc + r22 * z + t2
+            if pz < lo2 or pz > hi2:
+                continue
+            pts[m, 0] = px
+            pts[m, 1] = py
+            pts[m, 2] = pz
+            rows[m] = r
+            cols[m] = c
+            m += 1
+    return pts[:m].copy(), rows[:m].copy(), cols[:m].copy()
+
+
+@jit
+def aoi_window(
+    box_lo: np.ndarray,
+    box_hi: np.ndarray,
+    wfc: np.ndarray,
+    intr: np.ndarray,
+    width: int,
+    height: int,
+    min_z: float,
+) -> tuple[bool, int, int, int, int, float, float]:
+    """The pixel window (r0, r1, c0, c1) the box [box_lo, box_hi] (world) projects to,
+    clipped to the image, and the optical-depth span (z_min, z_max) of its corners.
+    ``ok`` is False when a corner is at or behind ``min_z`` (or NaN) or the window misses
+    the image. A pixel (r, c) covers [c − 0.5, c + 0.5), so the corner span is rounded
+    outward."""
+    z_min = math.inf
+    z_max = -math.inf
+    u_min = v_min = math.inf
+    u_max = v_max = -math.inf
+    for i in range(8):
+        x = box_hi[0] if i & 1 else box_lo[0]
+        y = box_hi[1] if i & 2 else box_lo[1]
+        z = box_hi[2] if i & 4 else box_lo[2]
+        dx, dy, dz = x - wfc[0, 3], y - wfc[1, 3], z - wfc[2, 3]
+        # p_c = Rᵀ (p_w − t)
+        xc = wfc[0, 0] * dx + wfc[1, 0] * dy + wfc[2, 0] * dz
+        yc = wfc[0, 1] * dx + wfc[1, 1] * dy + wfc[2, 1] * dz
+        zc = wfc[0, 2] * dx + wfc[1, 2] * dy + wfc[2, 2] * dz
+        if not zc > min_z:  # also catches NaN
+            return False, 0, 0, 0, 0, 0.0, 0.0
+        z_min = min(z_min, zc)
+        z_max = max(z_max, zc)
+        u = xc * (intr[0] / zc)
+        v = yc * (intr[1] / zc)
+        u_min, u_max = min(u_min, u), max(u_max, u)
+        v_min, v_max = min(v_min, v), max(v_max, v)
+    if not (
+        math.isfinite(u_min)
+        and math.isfinite(u_max)
+        and math.isfinite(v_min)
+        and math.isfinite(v_max)
+    ):
+        return False, 0, 0, 0, 0, 0.0, 0.0
+    # clamped in floating point first, so a corner far outside cannot overflow the ints
+    c0 = max(math.floor(min(max(u_min + intr[2] + 0.5, -1.0), width + 1.0)), 0)
+    c1 = min(math.floor(min(max(u_max + intr[2] + 0.5, -1.0), width + 1.0)) + 1, width)
+    r0 = max(math.floor(min(max(v_min + intr[3] + 0.5, -1.0), height + 1.0)), 0)
+    r1 = min(math.floor(min(max(v_max + intr[3] + 0.5, -1.0), height + 1.0)) + 1, height)
+    if c0 >= c1 or r0 >= r1:
+        return False, 0, 0, 0, 0, 0.0, 0.0
+    return True, r0, r1, c0, c1, z_min, z_max

@@ -1,0 +1,297 @@
+"""Compiled loops of the RANSAC stage (:mod:`perception.ransac`); see :mod:`perception._jit`.
+
+* :func:`score_hypotheses`, :func:`plane_inliers`, :func:`required_iterations`,
+  :func:`ransac_fit` – triplet planes, their scoring on a strided subset, the adaptive
+  stop, the inliers and the least-squares refit (replaces the (batch, S) scoring product);
+* :func:`moments`, :func:`eigh3`, :func:`principal` – centroid, centred scatter and its
+  closed-form 3×3 eigenvectors (LAPACK fallback);
+* :func:`trimmed_fit` – the MAD-trimmed least-squares refit.
+
+No input checks: the public functions of :mod:`perception.ransac` check, then call these.
+:func:`plane_inliers` and :func:`trimmed_fit` are also called by
+:func:`perception._segment_kernels.grow_board` (segmentation is the stage above).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from perception._jit import jit
+
+
+@jit
+def score_hypotheses(
+    points: np.ndarray, idx: np.ndarray, stride: int, threshold: float
+) -> tuple[int, np.ndarray, float]:
+    """Best of the triplet hypotheses ``idx`` (3, m) over ``points`` (N, 3).
+
+    Each triplet's plane (normalised cross product; degenerate ones, norm <= 1e-12, are
+    skipped) is scored by its inlier count ``|n·p + d| < threshold`` over every
+    ``stride``-th point. Returns (best count, normal (3,), offset); count -1 when every
+    triplet was degenerate. Ties keep the first.
+    """
+    n_pts = points.shape[0]
+    best = -1
+    best_n = np.zeros(3)
+    best_d = 0.0
+    for j in range(idx.shape[1]):
+        a, b, c = idx[0, j], idx[1, j], idx[2, j]
+        ux = points[b, 0] - points[a, 0]
+        uy = points[b, 1] - points[a, 1]
+        uz = points[b, 2] - points[a, 2]
+        vx = points[c, 0] - points[a, 0]
+        vy = points[c, 1] - points[a, 1]
+        vz = points[c, 2] - points[a, 2]
+        nx = uy * vz - uz * vy
+        ny = uz * vx - ux * vz
+        nz = ux * vy - uy * vx
+        norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if not norm > 1e-12:
+            continue
+        nx /= norm
+        ny /= norm
+        nz /= norm
+        d = -(nx * points[a, 0] + ny * points[a, 1] + nz * points[a, 2])
+        count = 0
+        for i in range(0, n_pts, stride):
+            if abs(nx * points[i, 0] + ny * points[i, 1] + nz * points[i, 2] + d) < threshold:
+                count += 1
+        if count > best:
+            best = count
+            best_n[0], best_n[1], best_n[2] = nx, ny, nz
+            best_d = d
+    return best, best_n, best_d
+
+
+@jit
+def plane_inliers(
+    points: np.ndarray, normal: np.ndarray, offset: float, threshold: float
+) -> tuple[np.ndarray, int]:
+    """(N,) mask of ``|normal·p + offset| < threshold`` and its count."""
+    n = points.shape[0]
+    out = np.empty(n, np.bool_)
+    count = 0
+    for i in range(n):
+        dist = normal[0] * points[i, 0] + normal[1] * points[i, 1] + normal[2] * points[i, 2]
+        inside = abs(dist + offset) < threshold
+        out[i] = inside
+        count += inside
+    return out, count
+
+
+@jit
+def moments(
+    points: np.ndarray, mask: np.ndarray, use_mask: bool
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """(count, centroid (3,), centred scatter (3, 3)) of the points (of ``mask``), two-pass."""
+    n = points.shape[0]
+    count = 0
+    sx = sy = sz = 0.0
+    for i in range(n):
+        if use_mask and not mask[i]:
+            continue
+        sx += points[i, 0]
+        sy += points[i, 1]
+        sz += points[i, 2]
+        count += 1
+    centroid = np.zeros(3)
+    scatter = np.zeros((3, 3))
+    if count == 0:
+        return 0, centroid, scatter
+    centroid[0], centroid[1], centroid[2] = sx / count, sy / count, sz / count
+    xx = xy = xz = yy = yz = zz = 0.0
+    for i in range(n):
+        if use_mask and not mask[i]:
+            continue
+        x = points[i, 0] - centroid[0]
+        y = points[i, 1] - centroid[1]
+        z = points[i, 2] - centroid[2]
+        xx += x * x
+        xy += x * y
+        xz += x * z
+        yy += y * y
+        yz += y * z
+        zz += z * z
+    scatter[0, 0], scatter[0, 1], scatter[0, 2] = xx, xy, xz
+    scatter[1, 0], scatter[1, 1], scatter[1, 2] = xy, yy, yz
+    scatter[2, 0], scatter[2, 1], scatter[2, 2] = xz, yz, zz
+    return count, centroid, scatter
+
+
+@jit
+def _null_vector(s: np.ndarray, lam: float) -> tuple[float, float, float, float]:
+    """Largest cross product of two rows of ``s − λ I`` (∝ its null vector when λ is a
+    simple eigenvalue) and its squared norm."""
+    best = (0.0, 0.0, 0.0)
+    best_sq = -1.0
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        a0, a1, a2 = s[i, 0], s[i, 1], s[i, 2]
+        b0, b1, b2 = s[j, 0], s[j, 1], s[j, 2]
+        if i == 0:
+            a0 -= lam
+        elif i == 1:
+            a1 -= lam
+        if j == 1:
+            b1 -= lam
+        else:
+            b2 -= lam
+        u = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
+        sq = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+        if sq > best_sq:
+            best = u
+            best_sq = sq
+    return best[0], best[1], best[2], best_sq
+
+
+@jit
+def eigh3(s: np.ndarray) -> tuple[bool, np.ndarray]:
+    """Eigenvectors (3, 3) of a symmetric 3×3 matrix, columns by ascending eigenvalue, in
+    closed form (trigonometric eigenvalues, eigenvectors from cross products of the rows
+    of ``s − λ I``). ``ok`` is False when the smallest eigenvalue is not clearly separated
+    (the caller falls back to LAPACK); the in-plane pair may be degenerate (any
+    orthonormal pair is then as good as LAPACK's)."""
+    vecs = np.zeros((3, 3))
+    a, b, c = s[0, 0], s[0, 1], s[0, 2]
+    d, e, f = s[1, 1], s[1, 2], s[2, 2]
+    q = (a + d + f) / 3.0
+    p1 = b * b + c * c + e * e
+    p2 = (a - q) ** 2 + (d - q) ** 2 + (f - q) ** 2 + 2.0 * p1
+    if not (p2 > 0.0 and math.isfinite(p2)):
+        return False, vecs
+    p = math.sqrt(p2 / 6.0)
+    ia, id_, if_ = (a - q) / p, (d - q) / p, (f - q) / p
+    bb, cc, ee = b / p, c / p, e / p
+    r = 0.5 * (ia * (id_ * if_ - ee * ee) - bb * (bb * if_ - ee * cc) + cc * (bb * ee - id_ * cc))
+    phi = math.acos(min(1.0, max(-1.0, r))) / 3.0
+    lam_max = q + 2.0 * p * math.cos(phi)
+    lam_min = q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+    lam_mid = 3.0 * q - lam_max - lam_min
+    if not lam_mid - lam_min > 1e-9 * (lam_max - lam_min):
+        return False, vecs
+    n0, n1, n2, n_sq = _null_vector(s, lam_min)
+    if not n_sq > 0.0:
+        return False, vecs
+    k = 1.0 / math.sqrt(n_sq)
+    n0, n1, n2 = n0 * k, n1 * k, n2 * k
+    u0, u1, u2, _ = _null_vector(s, lam_max)
+    k = u0 * n0 + u1 * n1 + u2 * n2  # Gram–Schmidt against n
+    u0, u1, u2 = u0 - k * n0, u1 - k * n1, u2 - k * n2
+    u_sq = u0 * u0 + u1 * u1 + u2 * u2
+    if not u_sq > 1e-24 * n_sq:  # degenerate in-plane pair: any perpendicular
+        if abs(n0) < 0.9:  # n × (1, 0, 0)
+            u0, u1, u2 = 0.0, n2, -n1
+        else:  # n × (0, 1, 0)
+            u0, u1, u2 = -n2, 0.0, n0
+        u_sq = u0 * u0 + u1 * u1 + u2 * u2
+    k = 1.0 / math.sqrt(u_sq)
+    u0, u1, u2 = u0 * k, u1 * k, u2 * k
+    vecs[0, 0], vecs[1, 0], vecs[2, 0] = n0, n1, n2
+    vecs[0, 1], vecs[1, 1], vecs[2, 1] = u1 * n2 - u2 * n1, u2 * n0 - u0 * n2, u0 * n1 - u1 * n0
+    vecs[0, 2], vecs[1, 2], vecs[2, 2] = u0, u1, u2
+    return True, vecs
+
+
+@jit
+def principal(
+    points: np.ndarray, mask: np.ndarray, use_mask: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centroid (3,) and scatter eigenvectors (3, 3), ascending, of the (masked) points."""
+    _, centroid, scatter = moments(points, mask, use_mask)
+    ok, vecs = eigh3(scatter)
+    if not ok:
+        _, vecs = np.linalg.eigh(scatter)
+    return centroid, vecs
+
+
+@jit
+def trimmed_fit(
+    points: np.ndarray, mask: np.ndarray, use_mask: bool, iterations: int, k_sigma: float
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """Least-squares plane of the (masked, ≥ 3) points refit ``iterations`` times on those
+    within ``k_sigma`` robust sigmas (1.4826 · MAD of the residuals) of the previous fit.
+    Returns (unit normal (3,), offset, in-plane axes (3, 2))."""
+    n = points.shape[0]
+    sel = np.empty(n, np.int64)  # indices of the points fitted
+    m = 0
+    for i in range(n):
+        if not use_mask or mask[i]:
+            sel[m] = i
+            m += 1
+    centroid, vecs = principal(points, mask, use_mask)
+    resid = np.empty(m)
+    keep = np.zeros(n, np.bool_)
+    for _ in range(iterations):
+        nx, ny, nz = vecs[0, 0], vecs[1, 0], vecs[2, 0]
+        d = nx * centroid[0] + ny * centroid[1] + nz * centroid[2]
+        for k in range(m):
+            i = sel[k]
+            resid[k] = abs(nx * points[i, 0] + ny * points[i, 1] + nz * points[i, 2] - d)
+        cut = k_sigma * 1.4826 * np.median(resid) + 1e-9
+        kept = 0
+        keep[:] = False
+        for k in range(m):
+            if resid[k] <= cut:
+                keep[sel[k]] = True
+                kept += 1
+        if kept < 3 or kept == m:
+            break
+        centroid, vecs = principal(points, keep, True)
+    normal = vecs[:, 0].copy()
+    offset = -(normal[0] * centroid[0] + normal[1] * centroid[1] + normal[2] * centroid[2])
+    return normal, offset, vecs[:, 1:].copy()
+
+
+@jit
+def required_iterations(inlier_ratio: float, confidence: float) -> float:
+    """Fischler–Bolles bound: hypotheses needed to draw one all-inlier triplet with
+    probability ``confidence`` at inlier ratio ``inlier_ratio``."""
+    w3 = inlier_ratio**3
+    if w3 >= 1.0:
+        return 1.0
+    if w3 <= 0.0:
+        return math.inf
+    return math.log(1.0 - confidence) / math.log(1.0 - w3)
+
+
+@jit
+def ransac_fit(
+    points: np.ndarray,
+    triplets: np.ndarray,
+    stride: int,
+    threshold: float,
+    confidence: float,
+    batch: int,
+) -> tuple[bool, np.ndarray, float, np.ndarray, int]:
+    """RANSAC over the pre-drawn ``triplets`` (3, K) with adaptive termination after each
+    ``batch`` of hypotheses, then the least-squares refit on the best one's inliers (kept
+    when it has at least as many). Returns (found, normal, offset, inliers (N,), count);
+    found is False when every triplet was degenerate."""
+    n_score = -(-points.shape[0] // stride)
+    total = triplets.shape[1]
+    best = -1
+    normal = np.zeros(3)
+    offset = 0.0
+    scored = 0
+    while scored < total:
+        m = min(batch, total - scored)
+        count, nrm, off = score_hypotheses(
+            points, triplets[:, scored : scored + m], stride, threshold
+        )
+        scored += m
+        if count > best:
+            best, normal, offset = count, nrm, off
+        if best >= 0 and scored >= required_iterations(best / n_score, confidence):
+            break
+    if best < 0:
+        return False, normal, offset, np.zeros(points.shape[0], np.bool_), 0
+    inliers, n_in = plane_inliers(points, normal, offset, threshold)
+    if n_in >= 3:
+        centroid, vecs = principal(points, inliers, True)
+        refit_n = vecs[:, 0].copy()
+        refit_d = -(refit_n[0] * centroid[0] + refit_n[1] * centroid[1] + refit_n[2] * centroid[2])
+        refit, n_refit = plane_inliers(points, refit_n, refit_d, threshold)
+        if n_refit >= n_in:
+            return True, refit_n, refit_d, refit, n_refit
+    return True, normal, offset, inliers, n_in
