@@ -15,12 +15,18 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = [
     "nominal", "tilted", "boards", "drift", "noisy_skeleton", "noisy_depth",
     "withhold", "withdraw", "no_release",
 ]  # fmt: skip
+
+
+def _fail(why: str, path: Path) -> NoReturn:
+    """Stop without touching the README (its figures must come from a complete run)."""
+    sys.exit(f"update_readme: {why} ({path}); README.md left unchanged")
 
 
 def main() -> None:
@@ -30,22 +36,43 @@ def main() -> None:
     ap.add_argument("--skip-eval", action="store_true")
     args = ap.parse_args()
     jsonl = ROOT / "out" / "readme_eval.jsonl"
+    faults_jsonl = ROOT / "out" / "readme_faults.jsonl"
     if not args.skip_eval:
+        # Never build the README from an earlier run's lines: start from empty files.
+        for path in (jsonl, faults_jsonl):
+            path.unlink(missing_ok=True)
         cmd = [sys.executable, "-m", "jarvis_mj", "eval", "--episodes", str(args.episodes)]
         for s in SCENARIOS:
             cmd += ["--scenario", s]
         cmd += ["--json", str(jsonl), "--workers", "2", "--seed", "5000", "--no-progress"]
-        subprocess.run(cmd, check=False, cwd=ROOT)
+        # No --min-success here, so a low success rate still exits 0 (it is a measured figure,
+        # and goes into the table); any non-zero exit means the eval itself failed.
+        proc = subprocess.run(cmd, check=False, cwd=ROOT)
+        if proc.returncode != 0:
+            _fail(f"`jarvis-mj eval` exited {proc.returncode}", jsonl)
     sys.path.insert(0, str(ROOT))
     sys.path.insert(0, str(ROOT / "scripts"))
     import faults_report
 
-    faults_jsonl = ROOT / "out" / "readme_faults.jsonl"
     if not args.skip_eval:
-        faults_report.run_suite(args.fault_episodes, 2, 0, faults_jsonl)
+        try:
+            faults_report.run_suite(args.fault_episodes, 2, 0, faults_jsonl)
+        except subprocess.CalledProcessError as exc:
+            _fail(f"the fault suite's `jarvis-mj eval` exited {exc.returncode}", faults_jsonl)
     from jarvis_mj.evaluate import format_table, read_records, summarize
 
     records = read_records(jsonl)
+    faults = read_records(faults_jsonl)
+    if not args.skip_eval:
+        expected = args.episodes * len(SCENARIOS)
+        if len(records) != expected:
+            _fail(f"{len(records)} episode records, expected {expected}", jsonl)
+        if len(faults) != args.fault_episodes:
+            _fail(
+                f"{len(faults)} fault-suite records, expected {args.fault_episodes}", faults_jsonl
+            )
+    elif not records or not faults:
+        _fail("--skip-eval: no earlier records to use", jsonl if not records else faults_jsonl)
     parts = [
         f"Success rates from `jarvis-mj eval` ({args.episodes} seeded episodes per scenario, "
         f"seeds from 5000; {len(records)} episodes in `out/readme_eval.jsonl`):",
@@ -55,7 +82,7 @@ def main() -> None:
         f"Robustness: `jarvis-mj eval --scenario faults --episodes {args.fault_episodes} "
         "--seed 0` (goals: hand contacts 0, crashes 0):",
         "",
-        faults_report.format_report(read_records(faults_jsonl)),
+        faults_report.format_report(faults),
         "",
     ]
     for name in ("perception", "planner", "loop"):

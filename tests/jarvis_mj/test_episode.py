@@ -55,17 +55,33 @@ def test_bad_seed_is_a_clear_error(seed: object) -> None:
         build_episode("nominal", seed)  # type: ignore[arg-type]
 
 
-def test_perception_and_planner_never_import_the_simulator_state() -> None:
-    """perception/ imports neither mujoco nor rerun; planner/ never sees the physics model."""
+def _top_level_imports(pkg: str) -> dict[str, set[str]]:
+    """For every module of ``pkg`` (a folder of the checkout), the top-level packages it imports
+    (absolute imports only: relative ones stay inside ``pkg``)."""
     root = Path(__file__).resolve().parents[2]
-    for pkg, banned in (("perception", {"mujoco", "rerun", "jarvis_mj"}), ("planner", {"rerun"})):
-        for path in (root / pkg).glob("*.py"):
-            tree = ast.parse(path.read_text())
-            for node in ast.walk(tree):
-                if isinstance(node, ast.Import):
-                    mods = [a.name.split(".")[0] for a in node.names]
-                elif isinstance(node, ast.ImportFrom) and node.module:
-                    mods = [node.module.split(".")[0]]
-                else:
-                    continue
-                assert not banned & set(mods), f"{path.name} imports {banned & set(mods)}"
+    found: dict[str, set[str]] = {}
+    for path in sorted((root / pkg).rglob("*.py")):
+        mods: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                mods |= {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                mods.add(node.module.split(".")[0])
+        found[str(path.relative_to(root))] = mods
+    assert found, f"no modules found under {pkg}/"
+    return found
+
+
+def test_perception_imports_neither_mujoco_rerun_nor_jarvis_mj() -> None:
+    """perception/ works on depth frames and skeletons only: no simulator, no viewer."""
+    banned = {"mujoco", "rerun", "jarvis_mj"}
+    bad = {p: sorted(m & banned) for p, m in _top_level_imports("perception").items() if m & banned}
+    assert not bad, f"perception modules importing {banned}: {bad}"
+
+
+def test_planner_imports_neither_jarvis_mj_nor_rerun() -> None:
+    """planner/ never imports jarvis_mj, where the physics world (jarvis_mj.scene) and the
+    simulated human live; it solves on its own planning model (mujoco and mink are allowed)."""
+    banned = {"jarvis_mj", "rerun"}
+    bad = {p: sorted(m & banned) for p, m in _top_level_imports("planner").items() if m & banned}
+    assert not bad, f"planner modules importing {banned}: {bad}"

@@ -1,7 +1,37 @@
+"""planner's public surface: ``__all__`` resolves, has no duplicates, and covers every
+public name that planner/__init__.py re-exports."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+from types import ModuleType
+
 import planner
 
 
-def test_every_exported_name_resolves() -> None:
-    for name in planner.__all__:
-        assert getattr(planner, name) is not None, name
-    assert len(set(planner.__all__)) == len(planner.__all__)
+def _imported_public_names(pkg: ModuleType) -> set[str]:
+    """The public names bound by ``from ... import ...`` at the top of the package's __init__."""
+    tree = ast.parse(Path(pkg.__file__ or "").read_text())
+    names: set[str] = set()
+    for node in tree.body:
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            names |= {a.asname or a.name for a in node.names}
+    return {n for n in names if not n.startswith("_")}
+
+
+def test_every_name_in_all_resolves() -> None:
+    missing = [name for name in planner.__all__ if not hasattr(planner, name)]
+    assert not missing, f"planner.__all__ names that planner does not define: {missing}"
+
+
+def test_all_has_no_duplicates() -> None:
+    dupes = sorted({n for n in planner.__all__ if planner.__all__.count(n) > 1})
+    assert not dupes, f"duplicated in planner.__all__: {dupes}"
+
+
+def test_every_public_import_is_exported() -> None:
+    imported = _imported_public_names(planner)
+    assert imported, "found no imports in planner/__init__.py; the check would be vacuous"
+    unexported = sorted(imported - set(planner.__all__))
+    assert not unexported, f"imported in planner/__init__.py but not in __all__: {unexported}"
