@@ -1,6 +1,6 @@
 """mink-based handoff controller: IK tasks and limits, the perceived forearm as a dynamic
 obstacle, and the handoff state machine (WAIT → APPROACH → GRASP → CLOSE → RELEASE_WAIT →
-RETREAT → HOLD, with BACK_OFF)."""
+RETREAT → HOLD, with BACK_OFF) as a table of transitions (``planner.transitions``)."""
 
 from planner.config import ControllerConfig
 from planner.controller import HandoffController
@@ -12,28 +12,36 @@ from planner.grasp_pose import (
     pregrasp_position,
     tcp_rotation,
 )
+from planner.handoff import Cycle, HandoffMachine
 from planner.ik import ArmIK, DynamicCollisionLimit, gripper_linkage_table
 from planner.names import RobotNames
 from planner.obstacles import ObstacleSet, robot_collision_geoms
 from planner.speed import tcp_speed_cap
 from planner.target_filter import GraspTargetFilter
-from planner.types import Command, Phase
+from planner.transitions import TRANSITIONS, Transition, mermaid
+from planner.types import Command, Phase, Reason
 
 __all__ = [
+    "TRANSITIONS",
     "ArmIK",
     "Command",
     "ControllerConfig",
+    "Cycle",
     "DynamicCollisionLimit",
     "GraspTargetFilter",
     "GripperAxes",
     "HandoffController",
+    "HandoffMachine",
     "ObstacleSet",
     "Phase",
     "PlannerError",
+    "Reason",
     "RobotNames",
+    "Transition",
     "grasp_tcp_pose",
     "gripper_axes",
     "gripper_linkage_table",
+    "mermaid",
     "pregrasp_position",
     "robot_collision_geoms",
     "tcp_rotation",

@@ -43,6 +43,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "standoff_m": (0.02, 0.5, True),
     "insertion_depth_m": (0.0, 0.05, True),
     "latch_distance_m": (0.0, 0.5, True),
+    "new_offer_distance_m": (0.0, 0.5, False),
     "target_filter_tau_s": (0.0, 5.0, True),
     "pregrasp_tolerance_m": (1e-4, 0.1, True),
     "pregrasp_tolerance_deg": (0.01, 45.0, True),
@@ -99,6 +100,10 @@ class ControllerConfig:
         standoff_m: pre-grasp distance along grasp +z from the grasp point [m].
         insertion_depth_m: how far the TCP goes past the board edge, along grasp -z [m].
         latch_distance_m: inside this TCP-to-grasp-point distance the target is latched [m].
+            0.13 m, just beyond the 0.10 m standoff: the gripper hides the board's far edge
+            from the camera once it is inside the AoI (measured: latching later, on a partly
+            occluded board, moved the grasp point toward the person's hand and stalled the
+            grasp).
         target_filter_tau_s: low-pass time constant of the perceived grasp [s] (0 = none).
         pregrasp_tolerance_m, pregrasp_tolerance_deg: "reached" for waypoints (pre-grasp,
             hold, ready) [m], [deg].
@@ -112,7 +117,8 @@ class ControllerConfig:
             finished reaching out; 0 s turns the check off).
         retry_after_s: a target given up as unreachable is tried again after this long [s].
         max_retries: how many times such a target is retried before the controller waits for
-            the offer to change (move by more than 5 cm).
+            the offer to change (move by more than ``new_offer_distance_m``).
+        new_offer_distance_m: an offer this far [m] from a target given up on is a new one.
         close_min_s, close_timeout_s: CLOSE lasts at least / at most this long [s].
         gripper_still_rad_s: the driver joint counts as stopped below this speed [rad/s].
         gripper_open_rad: the driver joint counts as open below this angle [rad].
@@ -155,7 +161,7 @@ class ControllerConfig:
     joint_velocity_limit_rad_s: float = 1.5
     standoff_m: float = 0.10
     insertion_depth_m: float = 0.02
-    latch_distance_m: float = 0.09
+    latch_distance_m: float = 0.13
     target_filter_tau_s: float = 0.15
     pregrasp_tolerance_m: float = 0.01
     pregrasp_tolerance_deg: float = 5.0
@@ -168,6 +174,7 @@ class ControllerConfig:
     offer_settle_m: float = 0.02
     retry_after_s: float = 2.0
     max_retries: int = 2
+    new_offer_distance_m: float = 0.05
     close_min_s: float = 0.3
     close_timeout_s: float = 2.0
     gripper_still_rad_s: float = 0.05

@@ -20,6 +20,7 @@ _ARM = (
 class RobotNames:
     """Planning-model names; every joint not in ``arm_joints`` is frozen out of the IK."""
 
+    robot_prefix: str = "robot/"  # the prefix the robot is attached with
     arm_joints: tuple[str, ...] = tuple("robot/" + j for j in _ARM)
     driver_joint: str = "robot/gripper/right_driver_joint"
     gripper_actuator: str = "robot/gripper/fingers_actuator"

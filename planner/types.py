@@ -1,4 +1,5 @@
-"""Value types of the planner: the handoff :class:`Phase` and the per-cycle :class:`Command`."""
+"""Value types of the planner: the handoff :class:`Phase`, the :class:`Reason` a phase was
+entered, and the per-cycle :class:`Command`."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Command", "Phase"]
+__all__ = ["Command", "Phase", "Reason"]
 
 
 class Phase(enum.Enum):
@@ -23,6 +24,27 @@ class Phase(enum.Enum):
     BACK_OFF = "back_off"  # gripper open, retreat toward the ready pose
 
 
+class Reason(enum.StrEnum):
+    """Why the controller entered its current phase (``Command.reason``)."""
+
+    RESET = "reset"  # controller reset: WAIT at the ready pose
+    OFFER = "offer"  # a settled offer is available
+    HAND_NOT_OFFERED = "hand_not_offered"  # "mine!": the elbow is closer to the robot
+    PERCEPTION_LOST = "perception_lost"  # no valid grasp / skeleton for perception_timeout_s
+    AT_PREGRASP = "at_pregrasp"  # the TCP reached the standoff on the grasp +z axis
+    UNREACHABLE = "unreachable"  # no progress toward the goal for unreachable_timeout_s
+    WITHDRAWN = "withdrawn"  # the board (or the hand) moved away from where it was latched
+    AT_GRASP = "at_grasp"  # the TCP reached the grasp pose
+    MISSED = "missed"  # the fingers closed on nothing (driver past gripper_empty_rad)
+    GRIPPER_CLOSED = "gripper_closed"  # the driver stopped on the board
+    CLOSE_TIMEOUT = "close_timeout"  # the driver still moved after close_timeout_s
+    RELEASED = "released"  # the hand moved away from the board: the person let go
+    HAND_UNTRACKED = "hand_untracked"  # the hand left tracking: taken as a release
+    RELEASE_TIMEOUT = "release_timeout"  # the person would not let go
+    AT_HOLD = "at_hold"  # the board is at the hold pose
+    AT_READY = "at_ready"  # back at the ready pose
+
+
 @dataclass(frozen=True, eq=False)
 class Command:
     """What the controller asks of the robot this cycle.
@@ -31,7 +53,8 @@ class Command:
         arm_q_target: (6,) joint position targets [rad] for the arm's position servos.
         gripper: gripper actuator command, 0 (open) … 255 (closed).
         phase: the phase after this cycle's transitions.
-        reason: why the last transition happened (e.g. ``"offer"``, ``"unreachable"``).
+        reason: why the current phase was entered (:class:`Reason`, a
+            ``str`` enum: ``"offer"``, ``"unreachable"``, ...).
         ik_ms: wall time of this cycle's IK (obstacle update, solve, speed cap) [ms].
         tcp_target: (4, 4) world pose of the TCP (pinch site) the phase aims at.
         clearance_m: perceived separation of the robot from the human obstacles [m]
@@ -41,7 +64,7 @@ class Command:
     arm_q_target: np.ndarray
     gripper: float
     phase: Phase
-    reason: str
+    reason: Reason
     ik_ms: float
     tcp_target: np.ndarray
     clearance_m: float

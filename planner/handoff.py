@@ -1,0 +1,519 @@
+"""The handoff state machine's state, guards, work and actions; its table is
+:data:`planner.transitions.TRANSITIONS`.
+
+:class:`HandoffMachine` knows what perception told it and where the TCP is; it chooses the
+phase and the goal pose of the TCP. It never moves the arm itself: the controller
+(:mod:`planner.controller`) solves the IK toward :attr:`HandoffMachine.goal_p` /
+:attr:`HandoffMachine.goal_r` each cycle.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception import GraspFrame, PerceptionResult, Status
+from planner.config import ControllerConfig
+from planner.grasp_pose import GripperAxes, grasp_tcp_pose, pregrasp_position
+from planner.rotations import angle_between
+from planner.target_filter import GraspTargetFilter
+from planner.transitions import TRANSITIONS, Transition, mermaid, rows_of
+from planner.types import Phase, Reason
+
+__all__ = ["Cycle", "HandoffMachine", "markdown"]
+
+# Weight of the orientation error in the progress measure of "stalled" [m/rad]: 0.1 m per
+# radian makes a 6 deg error count as 1 cm, the size of the pre-grasp tolerance.
+ERR_M_PER_RAD = 0.1
+# The offer counts as settled once its track spans this fraction of offer_settle_s (the
+# camera's frames do not land exactly on the window's ends).
+SETTLE_SPAN_FRACTION = 0.8
+# Backing off resumes an approach only once the gripper is about open: the driver within this
+# of gripper_open_rad [rad] (a board held a moment ago may keep the fingers from opening fully).
+REOPEN_MARGIN_RAD = 0.05
+# The tracked hand is far noisier than the board's edge: it has to move this many times
+# withdraw_distance_m to count as withdrawn.
+HAND_WITHDRAW_FACTOR = 2.0
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """One control cycle's inputs to the machine.
+
+    Attributes:
+        t: time [s].
+        tcp_p: (3,) measured TCP position, world [m].
+        tcp_r: (3, 3) measured TCP rotation, world.
+        driver: gripper driver joint angle [rad].
+        driver_speed: |d driver / dt| since the last cycle [rad/s] (inf on the first).
+    """
+
+    t: float
+    tcp_p: np.ndarray
+    tcp_r: np.ndarray
+    driver: float
+    driver_speed: float
+
+
+@dataclass
+class _Seen:
+    """What perception has told the machine, and when."""
+
+    offer: GraspFrame | None = None  # this cycle's grasp, when perception is OK
+    withheld: bool = False  # this cycle's "mine!" cue
+    hand: np.ndarray | None = None  # the last tracked hand, world [m]
+    last_offer_t: float = -math.inf
+    last_skeleton_t: float = -math.inf
+    last_hand_t: float = -math.inf
+    offer_track: collections.deque[tuple[float, np.ndarray]] = field(
+        default_factory=collections.deque
+    )
+
+
+@dataclass
+class _Attempts:
+    """Offers given up on, and how often they were retried."""
+
+    rejected: np.ndarray | None = None  # the target given up on, world [m]
+    rejected_t: float = -math.inf
+    retries: int = 0
+    missed_t: float = -math.inf  # when the gripper last closed on nothing
+
+
+@dataclass
+class _Latch:
+    """Where the hand was when the grasp target was latched."""
+
+    hand: np.ndarray | None = None
+    hand_to_target_m: float | None = None
+
+
+class HandoffMachine:
+    """State, guards, phase work and actions of the handoff (see :mod:`planner.transitions`).
+
+    Attributes:
+        phase, reason: the current phase and why it was entered.
+        goal_p, goal_r: (3,) position [m] and (3, 3) rotation of the TCP goal, world.
+        target: the filtered grasp target (latched from the pre-grasp on).
+    """
+
+    def __init__(
+        self, config: ControllerConfig, axes: GripperAxes, ready_rotation: np.ndarray
+    ) -> None:
+        self.config, self.axes = config, axes
+        self.ready_rotation = np.array(ready_rotation, dtype=float)
+        self.target = GraspTargetFilter(config.target_filter_tau_s)
+        self.reset()
+
+    def reset(self) -> None:
+        """WAIT at the ready pose, nothing seen, nothing tried."""
+        self.target.reset()
+        self.phase, self.reason = Phase.WAIT, Reason.RESET
+        self.phase_t: float | None = None
+        self.seen, self.attempts, self.latch = _Seen(), _Attempts(), _Latch()
+        self.goal_p = np.array(self.config.ready_position_m)
+        self.goal_r = self.ready_rotation.copy()
+        self.grasp_pose: np.ndarray | None = None  # (4, 4) TCP pose of the grasp
+        self.waypoint: np.ndarray | None = None  # BACK_OFF's first goal: out along grasp +z
+        self.opening = False  # BACK_OFF waits for the gripper to open before moving
+        self._best_err, self._best_t = math.inf, 0.0
+
+    # --- perception -----------------------------------------------------------------------
+
+    def perceive(self, result: PerceptionResult | None, t: float) -> None:
+        """Take this cycle's perception (None when none arrived)."""
+        cfg, seen = self.config, self.seen
+        seen.offer, seen.withheld = None, False
+        if result is not None:
+            if result.forearm is not None:
+                seen.last_skeleton_t = t
+            skel = result.skeleton
+            hand = None
+            if skel is not None and np.all(np.isfinite(skel.hand)):
+                hand = np.array(skel.hand)
+            elif result.hand_sphere is not None:
+                hand = np.array(result.hand_sphere.center)
+            if hand is not None:
+                seen.hand, seen.last_hand_t = hand, t
+            seen.withheld = result.status is Status.HAND_NOT_OFFERED
+            if result.ok and result.grasp is not None:
+                seen.offer, seen.last_offer_t = result.grasp, t
+                self.target.update(result.grasp.position, result.grasp.rotation, cfg.dt_s)
+                track = seen.offer_track
+                track.append((t, np.array(result.grasp.position)))
+                while track and track[0][0] < t - cfg.offer_settle_s:
+                    track.popleft()
+        if t - seen.last_offer_t > cfg.perception_timeout_s:
+            self.attempts.rejected = None
+            if not self.target.latched:
+                self.target.reset()
+
+    def _offer_settled(self) -> bool:
+        """The perceived grasp stayed within ``offer_settle_m`` of its latest position for
+        ``offer_settle_s`` (the person finished reaching out)."""
+        track, cfg = self.seen.offer_track, self.config
+        if not track or track[-1][0] - track[0][0] < SETTLE_SPAN_FRACTION * cfg.offer_settle_s:
+            return cfg.offer_settle_s == 0.0
+        latest = track[-1][1]
+        return all(float(np.linalg.norm(p - latest)) <= cfg.offer_settle_m for _, p in track)
+
+    # --- one cycle ------------------------------------------------------------------------
+
+    def step(self, k: Cycle) -> None:
+        """Run the table for this cycle: transitions, and the work of the phase(s) it ends in."""
+        if self.phase_t is None:
+            self.phase_t = self._best_t = k.t
+        while True:
+            before, after = rows_of(self.phase)
+            row = self._first(before, k)
+            if row is None:
+                _WORK[self.phase](self, k)
+                row = self._first(after, k)
+            if row is None or row.next is None:
+                return
+            self._take(row, k)
+            if not row.same_cycle:
+                return
+
+    def _first(self, rows: tuple[Transition, ...], k: Cycle) -> Transition | None:
+        for row in rows:
+            if _GUARDS[row.guard](self, k):
+                return row
+        return None
+
+    def _take(self, row: Transition, k: Cycle) -> None:
+        assert row.next is not None and row.reason is not None
+        if row.action is not None:
+            _ACTIONS[row.action](self, k)
+        enter = _ENTER.get(row.next)
+        if enter is not None:
+            enter(self, k)
+        self.phase, self.reason, self.phase_t = row.next, row.reason, k.t
+        self._best_err, self._best_t = math.inf, k.t
+
+    def in_phase_s(self, k: Cycle) -> float:
+        assert self.phase_t is not None
+        return k.t - self.phase_t
+
+    # --- measures the guards share ----------------------------------------------------------
+
+    def _errors(self, k: Cycle) -> tuple[float, float]:
+        pos = float(np.linalg.norm(k.tcp_p - self.goal_p))
+        return pos, angle_between(k.tcp_r, self.goal_r)
+
+    def reached(self, k: Cycle, tight: bool = False) -> bool:
+        """The TCP is at the goal: within the grasp tolerances (``tight``) or the waypoint ones."""
+        cfg = self.config
+        pos, ang = self._errors(k)
+        if tight:
+            return pos <= cfg.grasp_tolerance_m and ang <= math.radians(cfg.grasp_tolerance_deg)
+        return pos <= cfg.pregrasp_tolerance_m and ang <= math.radians(cfg.pregrasp_tolerance_deg)
+
+    def stalled(self, k: Cycle) -> bool:
+        """No progress toward the goal for ``unreachable_timeout_s`` (updates the best error)."""
+        pos, ang = self._errors(k)
+        err = pos + ERR_M_PER_RAD * ang
+        if err < self._best_err - self.config.progress_epsilon_m:
+            self._best_err, self._best_t = err, k.t
+        return k.t - self._best_t > self.config.unreachable_timeout_s
+
+    def offer_available(self, t: float) -> bool:
+        """A settled offer that was not just missed, and not one given up on (forgets a
+        rejected target once the offer has moved ``new_offer_distance_m`` from it)."""
+        cfg, seen, att = self.config, self.seen, self.attempts
+        if seen.offer is None or seen.withheld or not self.target.valid:
+            return False
+        if not self._offer_settled():
+            return False
+        if t - att.missed_t <= cfg.retry_after_s:
+            # The person has just pulled the board away: let them offer it again first.
+            return False
+        if att.rejected is not None and self.target.position is not None:
+            if np.linalg.norm(self.target.position - att.rejected) > cfg.new_offer_distance_m:
+                att.rejected, att.retries = None, 0  # a new target
+                return True
+            return att.retries < cfg.max_retries and t - att.rejected_t > cfg.retry_after_s
+        return True
+
+    # --- guards (named in the table) --------------------------------------------------------
+
+    def guard_offer_ready(self, k: Cycle) -> bool:
+        """A settled offer is available (see ``offer_available``)."""
+        return self.offer_available(k.t)
+
+    def guard_hand_withheld(self, k: Cycle) -> bool:
+        """Perception reports "mine!": the elbow is closer to the robot than the hand."""
+        return self.seen.withheld
+
+    def guard_offer_stale(self, k: Cycle) -> bool:
+        """No valid grasp from perception for ``perception_timeout_s``."""
+        return k.t - self.seen.last_offer_t > self.config.perception_timeout_s
+
+    def guard_no_target(self, k: Cycle) -> bool:
+        """The filtered grasp target is empty (it was reset)."""
+        return self.target.position is None or self.target.rotation is None
+
+    def guard_at_goal(self, k: Cycle) -> bool:
+        """The TCP is within the waypoint tolerances of the goal."""
+        return self.reached(k)
+
+    def guard_stalled(self, k: Cycle) -> bool:
+        """No progress toward the goal for ``unreachable_timeout_s``."""
+        return self.stalled(k)
+
+    def guard_skeleton_lost(self, k: Cycle) -> bool:
+        """No forearm from perception for ``perception_timeout_s``."""
+        return k.t - self.seen.last_skeleton_t > self.config.perception_timeout_s
+
+    def guard_board_moved(self, k: Cycle) -> bool:
+        """The perceived grasp left the latched one, or the tracked hand left where it was."""
+        cfg, seen = self.config, self.seen
+        assert self.target.position is not None
+        moved = seen.offer is not None and bool(
+            np.linalg.norm(seen.offer.position - self.target.position) > cfg.withdraw_distance_m
+        )
+        if seen.hand is not None and self.latch.hand is not None:
+            moved = moved or bool(
+                np.linalg.norm(seen.hand - self.latch.hand)
+                > HAND_WITHDRAW_FACTOR * cfg.withdraw_distance_m
+            )
+        return moved
+
+    def guard_at_grasp(self, k: Cycle) -> bool:
+        """The TCP is within the grasp tolerances of the grasp pose."""
+        return self.reached(k, tight=True)
+
+    def guard_gripper_stopped(self, k: Cycle) -> bool:
+        """CLOSE has lasted ``close_min_s`` and the driver joint has stopped."""
+        cfg = self.config
+        return self.in_phase_s(k) >= cfg.close_min_s and k.driver_speed < cfg.gripper_still_rad_s
+
+    def guard_close_timed_out(self, k: Cycle) -> bool:
+        """CLOSE has lasted ``close_timeout_s``."""
+        return self.in_phase_s(k) >= self.config.close_timeout_s
+
+    def guard_closed_on_nothing(self, k: Cycle) -> bool:
+        """The gripper has closed (stopped, or timed out) past where a board stops it: it
+        holds nothing (the gripper's own "no object detected")."""
+        closed = self.guard_gripper_stopped(k) or self.guard_close_timed_out(k)
+        return closed and k.driver > self.config.gripper_empty_rad
+
+    def guard_hand_moved_away(self, k: Cycle) -> bool:
+        """The tracked hand moved ``release_distance_m`` farther from the board than at the
+        latch."""
+        seen, latch = self.seen, self.latch
+        assert self.target.position is not None
+        return (
+            seen.hand is not None
+            and latch.hand_to_target_m is not None
+            and float(np.linalg.norm(seen.hand - self.target.position)) - latch.hand_to_target_m
+            > self.config.release_distance_m
+        )
+
+    def guard_hand_untracked(self, k: Cycle) -> bool:
+        """The hand has not been tracked for ``release_untracked_s``."""
+        return k.t - self.seen.last_hand_t > self.config.release_untracked_s
+
+    def guard_release_timed_out(self, k: Cycle) -> bool:
+        """RELEASE_WAIT has lasted ``release_wait_timeout_s``."""
+        return self.in_phase_s(k) > self.config.release_wait_timeout_s
+
+    def guard_gripper_opening(self, k: Cycle) -> bool:
+        """The gripper was closed and is still opening (for up to ``close_timeout_s``)."""
+        cfg = self.config
+        return (
+            self.opening
+            and k.driver > cfg.gripper_open_rad
+            and self.in_phase_s(k) < cfg.close_timeout_s
+        )
+
+    def guard_offer_ready_again(self, k: Cycle) -> bool:
+        """BACK_OFF has lasted ``back_off_min_s``, the gripper is open and an offer is available."""
+        cfg = self.config
+        return (
+            self.in_phase_s(k) >= cfg.back_off_min_s
+            and k.driver <= cfg.gripper_open_rad + REOPEN_MARGIN_RAD
+            and self.offer_available(k.t)
+        )
+
+    def guard_at_ready(self, k: Cycle) -> bool:
+        """No waypoint left and the TCP is at the ready pose."""
+        return self.waypoint is None and self.reached(k)
+
+    def guard_ready_stalled(self, k: Cycle) -> bool:
+        """No waypoint left and no progress toward the ready pose."""
+        return self.waypoint is None and self.stalled(k)
+
+    # --- the work of each phase -------------------------------------------------------------
+
+    def _go_ready(self) -> None:
+        self.goal_p, self.goal_r = np.array(self.config.ready_position_m), self.ready_rotation
+
+    def work_wait(self, k: Cycle) -> None:
+        self._go_ready()
+
+    def work_approach(self, k: Cycle) -> None:
+        """Follow the filtered target to its pre-grasp standoff; latch it once close."""
+        cfg, target = self.config, self.target
+        assert target.position is not None and target.rotation is not None
+        if np.linalg.norm(k.tcp_p - target.position) < cfg.latch_distance_m:
+            self._latch()
+        ref = k.tcp_r if self.grasp_pose is None else self.grasp_pose[:3, :3]
+        self.grasp_pose = grasp_tcp_pose(
+            target.position, target.rotation, cfg.insertion_depth_m, self.axes, ref
+        )
+        self.goal_r = self.grasp_pose[:3, :3]
+        self.goal_p = pregrasp_position(target.position, target.rotation, cfg.standoff_m)
+
+    def work_grasp(self, k: Cycle) -> None:
+        """Straight in along grasp -z to the latched grasp pose."""
+        assert self.grasp_pose is not None and self.target.position is not None
+        self.goal_p, self.goal_r = self.grasp_pose[:3, 3], self.grasp_pose[:3, :3]
+
+    def work_hold_still(self, k: Cycle) -> None:
+        """CLOSE, RETREAT, HOLD: the goal set on entry stands."""
+
+    def work_release_wait(self, k: Cycle) -> None:
+        """Hold still; note how far the hand is from the board, if it was not seen at latch."""
+        assert self.target.position is not None
+        seen, latch = self.seen, self.latch
+        if seen.hand is not None and latch.hand_to_target_m is None:
+            latch.hand_to_target_m = float(np.linalg.norm(seen.hand - self.target.position))
+
+    def work_back_off(self, k: Cycle) -> None:
+        """Out along the grasp axis to the waypoint (if any), then to the ready pose."""
+        self.opening = False  # the gripper is open: the hold row let the work run
+        if self.waypoint is not None:
+            self.goal_p = self.waypoint
+            if self.reached(k) or self.stalled(k):
+                self.waypoint = None
+                self._best_err, self._best_t = math.inf, k.t
+        else:
+            self._go_ready()
+
+    def _latch(self) -> None:
+        target, hand = self.target, self.seen.hand
+        if target.latched or target.position is None:
+            return
+        target.latched = True
+        self.latch = _Latch(
+            hand=None if hand is None else hand.copy(),
+            hand_to_target_m=None
+            if hand is None
+            else float(np.linalg.norm(hand - target.position)),
+        )
+
+    # --- entering a phase -------------------------------------------------------------------
+
+    def enter_approach(self, k: Cycle) -> None:
+        self.grasp_pose = None
+
+    def enter_grasp(self, k: Cycle) -> None:
+        self._latch()
+
+    def enter_retreat(self, k: Cycle) -> None:
+        self.goal_p = np.array(self.config.hold_position_m)
+
+    def enter_back_off(self, k: Cycle) -> None:
+        """Leave along the grasp axis if the fingers were at the board; open first if closed."""
+        self.waypoint = None
+        if self.phase in CONTACT_PHASES and self.target.rotation is not None:
+            self.waypoint = k.tcp_p + self.config.standoff_m * self.target.rotation[:, 2]
+        self.opening = self.phase in GRIPPER_CLOSED_PHASES
+        self.target.reset()
+        self.grasp_pose = None
+
+    # --- actions (named in the table) -------------------------------------------------------
+
+    def action_count_retry(self, k: Cycle) -> None:
+        """Give up on this target for ``retry_after_s``, at most ``max_retries`` times."""
+        att = self.attempts
+        if self.target.position is not None:
+            if att.rejected is not None:
+                att.retries += 1
+            att.rejected, att.rejected_t = self.target.position.copy(), k.t
+
+    def action_note_miss(self, k: Cycle) -> None:
+        """Remember when the gripper closed on nothing (wait ``retry_after_s`` for the person
+        to offer again), and count a retry."""
+        self.attempts.missed_t = k.t
+        self.action_count_retry(k)
+
+    def action_reject_offer(self, k: Cycle) -> None:
+        """The person would not let go: leave this offer alone until it changes."""
+        att = self.attempts
+        if self.target.position is not None:
+            att.rejected, att.rejected_t = self.target.position.copy(), k.t
+            att.retries = self.config.max_retries
+
+    def action_stop_here(self, k: Cycle) -> None:
+        """Hold the board where the arm stopped."""
+        self.goal_p = k.tcp_p.copy()
+
+
+# Phases in which the fingers are at the board, and in which the gripper is closed.
+CONTACT_PHASES = (Phase.GRASP, Phase.CLOSE, Phase.RELEASE_WAIT)
+GRIPPER_CLOSED_PHASES = (Phase.CLOSE, Phase.RELEASE_WAIT, Phase.RETREAT, Phase.HOLD)
+
+_Fn = Callable[[HandoffMachine, Cycle], object]
+
+
+def _method(prefix: str, name: str) -> _Fn:
+    fn = getattr(HandoffMachine, f"{prefix}_{name}", None)
+    if fn is None:
+        raise ImportError(f"planner.transitions names {prefix} {name!r}: no HandoffMachine method")
+    return fn  # type: ignore[no-any-return]
+
+
+_GUARDS: dict[str, _Fn] = {t.guard: _method("guard", t.guard) for t in TRANSITIONS}
+_ACTIONS: dict[str, _Fn] = {t.action: _method("action", t.action) for t in TRANSITIONS if t.action}
+_HOLD_STILL = HandoffMachine.work_hold_still
+_WORK: dict[Phase, _Fn] = {
+    p: getattr(HandoffMachine, f"work_{p.value}", _HOLD_STILL) for p in Phase
+}
+_ENTER: dict[Phase, _Fn] = {
+    p: getattr(HandoffMachine, f"enter_{p.value}")
+    for p in Phase
+    if hasattr(HandoffMachine, f"enter_{p.value}")
+}
+
+
+def _doc(fn: _Fn) -> str:
+    return " ".join((fn.__doc__ or "").split()).replace("``", "`")
+
+
+def markdown() -> str:
+    """``docs/state_machine.md``: the transition table drawn, and what its names mean."""
+    guards = "\n".join(f"| `{name}` | {_doc(fn)} |" for name, fn in _GUARDS.items())
+    actions = "\n".join(f"| `{name}` | {_doc(fn)} |" for name, fn in _ACTIONS.items())
+    return f"""# The handoff state machine
+
+Generated from `planner/transitions.py` (the table) and `planner/handoff.py` (its guards and
+actions) by `python scripts/state_machine_doc.py`; a test fails when this file differs.
+
+Each control cycle the controller runs its current phase: first the phase's rows marked `*`
+(checked before the phase's work), then, if none fired, the phase's work (setting the TCP goal,
+tracking the target) and its other rows. Rows are checked in the order of their numbers; the
+first whose guard holds fires: its action (in brackets) runs and the next phase is entered with
+the row's reason (`Command.reason`). `⇒` marks a row after which the next phase runs in the same
+cycle. A note is a row that holds its phase for the cycle.
+
+```mermaid
+{mermaid()}```
+
+## Guards
+
+| guard | holds when |
+| --- | --- |
+{guards}
+
+## Actions
+
+| action | what it does |
+| --- | --- |
+{actions}
+"""
