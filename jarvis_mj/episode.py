@@ -11,24 +11,38 @@ An observer (``jarvis_mj.viz.Recorder``) may watch the loop; it never changes it
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
 from jarvis_mj.errors import ConfigError
+from jarvis_mj.faults import FaultInjector
 from jarvis_mj.human import HumanScript, place_board_in_hand
-from jarvis_mj.scenario import EpisodeSpec, Scenario, load_scenario
+from jarvis_mj.scenario import (
+    EpisodeSpec,
+    Scenario,
+    controller_config,
+    load_scenario,
+    perception_config,
+)
 from jarvis_mj.scene import SceneNames, build_physics, build_planning_model
 from jarvis_mj.scoring import EpisodeResult, Scorer
 from jarvis_mj.sensors import DepthCamera, SkeletonTracker
-from perception import DepthFrame, Perceiver, PerceptionConfig, PerceptionResult, Skeleton
-from planner import Command, ControllerConfig, HandoffController, Phase
+from jarvis_mj.world import World
+from perception import DepthFrame, Perceiver, PerceptionResult, Skeleton
+from planner import Command, HandoffController
 
-__all__ = ["Episode", "EpisodeObserver", "build_episode", "run_episode"]
+__all__ = [
+    "Episode",
+    "EpisodeObserver",
+    "build_episode",
+    "controller_config",
+    "perception_config",
+    "run_episode",
+]
 
 
 class EpisodeObserver(Protocol):
@@ -49,54 +63,23 @@ class EpisodeObserver(Protocol):
     def on_end(self, episode: Episode, result: EpisodeResult) -> None: ...
 
 
-def _config(cls: type, overrides: dict[str, Any], where: str, **fixed: Any) -> Any:
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(overrides) - names)
-    if unknown:
-        raise ConfigError(
-            f"unknown field {where}.{unknown[0]}; accepted fields: {', '.join(sorted(names))}"
-        )
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
-    kwargs.update(fixed)
-    try:
-        return cls(**kwargs)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-
-
-def perception_config(spec: EpisodeSpec) -> PerceptionConfig:
-    """The perception config of an episode: the scenario's overrides, the robot as reference."""
-    return _config(
-        PerceptionConfig,
-        spec.perception,
-        "perception",
-        robot_reference=tuple(spec.scene.robot.base_pos),
-    )
-
-
-def controller_config(spec: EpisodeSpec) -> ControllerConfig:
-    """The controller config: the scenario's overrides; it runs at the camera rate."""
-    # The gripper hides the board's far edge from the camera once it is inside the AoI, so the
-    # grasp target latches at the pre-grasp standoff (measured: latching later, on a partly
-    # occluded board, moved the grasp point toward the person's hand and stalled the grasp).
-    defaults = {"control_rate_hz": spec.camera_rate_hz, "latch_distance_m": 0.13}
-    overrides = {**defaults, **spec.controller}
-    return _config(ControllerConfig, overrides, "controller")
-
-
 @dataclass
 class Episode:
-    """Everything one episode owns; built by :func:`build_episode`, run by :meth:`run`."""
+    """Everything one episode owns; built by :func:`build_episode`, run by :meth:`run`.
+
+    Each camera cycle reads sense → perceive → plan → act (:meth:`cycle`); the physics steps
+    in between (:meth:`World.step <jarvis_mj.world.World.step>`) and the scorer judges every
+    step. Faults enter only through :attr:`faults`, at its named points.
+    """
 
     spec: EpisodeSpec
     seed: int
-    model: mujoco.MjModel
-    data: mujoco.MjData
+    world: World
     camera: DepthCamera
     tracker: SkeletonTracker
     perceiver: Perceiver
     controller: HandoffController
-    human: HumanScript
+    faults: FaultInjector
     scorer: Scorer
     rngs: dict[str, np.random.Generator]
     names: SceneNames = dataclasses.field(default_factory=SceneNames)
@@ -106,9 +89,7 @@ class Episode:
         self.arm_qadr = np.array([m.joint(j).qposadr[0] for j in n.arm_joints])
         self.arm_act = np.array([m.actuator(a).id for a in n.arm_actuators])
         self.grip_act = m.actuator(n.gripper_actuator).id
-        self.driver_qadr = m.joint("robot/gripper/right_driver_joint").qposadr[0]
-        self.human_act = np.array([m.actuator(a).id for a in n.human_actuators])
-        self.weld_id = m.equality(n.board_weld).id
+        self.driver_qadr = m.joint(n.driver_joint).qposadr[0]
         self.steps_per_cycle = max(1, round(1.0 / (self.spec.camera_rate_hz * m.opt.timestep)))
         self.perception_ms: list[float] = []
         self.ik_ms: list[float] = []
@@ -116,10 +97,18 @@ class Episode:
         self.last_command: Command | None = None
         self.last_frame: DepthFrame | None = None
         self.last_skeleton: Skeleton | None = None
-        self._late: list[tuple[int, PerceptionResult]] = []
-        self._cycle = 0
-        self._yank_done = False
-        self._withdraw_done = False
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.world.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.world.data
+
+    @property
+    def human(self) -> HumanScript:
+        return self.world.human
 
     # -- the robot's own senses ------------------------------------------------------------
     def measured_q(self) -> np.ndarray:
@@ -130,38 +119,28 @@ class Episode:
         return q
 
     # -- one camera-rate cycle --------------------------------------------------------------
-    def _sense_and_plan(self, observer: EpisodeObserver | None) -> None:
-        faults = self.spec.faults
-        r = self.rngs["faults"]
-        dt = 1.0 / self.spec.camera_rate_hz
-        if faults.camera_bump_deg and self._cycle == 0:
-            self.scorer.fault("camera_bump")  # one bump, in effect for the whole episode
-        if 0.0 <= faults.yank_at_s <= self.data.time and not self._yank_done:
-            # The person jerks the board (it follows the hand through the weld); only while
-            # they still hold it.
-            self._yank_done = True
-            if not self.human.released:
-                self.human.yank(float(self.data.time), np.array(faults.yank_m))
-                self.scorer.fault("yank")
-                if observer is not None:
-                    observer.on_event(self, f"fault: yank {np.round(faults.yank_m, 3).tolist()} m")
+    def cycle(self, observer: EpisodeObserver | None = None) -> None:
+        """One camera-rate cycle: sense → perceive → plan → act."""
+        self._event(observer, self.faults.before_sense(float(self.data.time), self.human))
+        self.world.observe()
+        frame, skeleton = self.sense()
+        result = self.perceive(frame, skeleton)
+        command = self.plan(result, observer)
+        self.act(command)
+        self.scorer.on_cycle(command)
+        if observer is not None:
+            observer.on_cycle(self, frame, result, command)
+
+    def sense(self) -> tuple[DepthFrame | None, Skeleton]:
+        """The skeleton tracker's points and the depth frame the camera delivers."""
         skeleton = self.tracker.read(self.data, self.rngs["skeleton"])
         self.last_skeleton = skeleton
-        frame: DepthFrame | None = self.camera.capture(self.data, self.rngs["depth"])
-        if faults.camera_bump_deg and frame is not None:
-            frame = dataclasses.replace(
-                frame, world_from_camera=self.scorer.bumped_extrinsics(frame.world_from_camera)
-            )
-        if faults.depth_drop_rate_hz and r.random() < 1 - math.exp(-faults.depth_drop_rate_hz * dt):
-            frame = None
-            self.scorer.fault("depth_drop")
-        elif (
-            faults.stale_frame_rate_hz
-            and self.last_frame is not None
-            and r.random() < 1 - math.exp(-faults.stale_frame_rate_hz * dt)
-        ):
-            frame = self.last_frame
-            self.scorer.fault("stale_frame")
+        frame = self.camera.capture(self.data, self.rngs["depth"])
+        return self.faults.on_frame(frame, self.last_frame), skeleton
+
+    def perceive(self, frame: DepthFrame | None, skeleton: Skeleton) -> PerceptionResult | None:
+        """Perception of a new frame (a repeated one is not processed again), as it reaches
+        the controller."""
         result: PerceptionResult | None = None
         if frame is not None:
             if frame is not self.last_frame:
@@ -169,69 +148,54 @@ class Episode:
                 result = self.perceiver.update(frame, skeleton)
                 self.perception_ms.append((time.perf_counter() - t0) * 1e3)
             self.last_frame = frame
-        if (
-            result is not None
-            and faults.slow_perception_rate_hz
-            and r.random() < 1 - math.exp(-faults.slow_perception_rate_hz * dt)
-        ):
-            # Deadline missed: this result reaches the controller some frames late.
-            self._late.append((self._cycle + faults.slow_perception_frames, result))
-            result = None
-            self.scorer.fault("slow_perception")
-        due = [res for (c, res) in self._late if c <= self._cycle]
-        self._late = [(c, res) for (c, res) in self._late if c > self._cycle]
-        if result is None and due:
-            result = due[-1]
-        if result is not None and self.last_result is not None:
-            if result.status != self.last_result.status and observer is not None:
-                observer.on_event(self, f"perception: {result.status.name}")
+        return self.faults.on_result(result)
+
+    def plan(
+        self, result: PerceptionResult | None, observer: EpisodeObserver | None = None
+    ) -> Command:
+        """The controller's command for this cycle (from the robot's own joint state)."""
         if result is not None:
+            last = self.last_result
+            if last is not None and result.status != last.status:
+                self._event(observer, f"perception: {result.status.name}")
             self.last_result = result
         command = self.controller.step(self.measured_q(), result, float(self.data.time))
         self.ik_ms.append(command.ik_ms)
-        if faults.withdraw_on_close and not self._withdraw_done and command.phase is Phase.CLOSE:
-            # The person pulls the board back right as the gripper starts to close.
-            self._withdraw_done = True
-            if self.human.force_withdraw():
-                self.scorer.fault("withdraw_on_close")
-                if observer is not None:
-                    observer.on_event(self, "fault: withdraw on close")
-        if (
-            observer is not None
-            and self.last_command is not None
-            and command.phase != self.last_command.phase
-        ):
+        self._event(observer, self.faults.on_command(command, self.human))
+        last_cmd = self.last_command
+        if last_cmd is not None and command.phase != last_cmd.phase:
             why = f" ({command.reason})" if command.reason else ""
-            observer.on_event(self, f"phase: {command.phase.name}{why}")
+            self._event(observer, f"phase: {command.phase.name}{why}")
         self.last_command = command
+        return command
+
+    def act(self, command: Command) -> None:
+        """The command to the arm's position servos and the gripper."""
         self.data.ctrl[self.arm_act] = command.arm_q_target
         self.data.ctrl[self.grip_act] = command.gripper
-        self.scorer.on_cycle(command, result)
-        if observer is not None:
-            observer.on_cycle(self, frame, result, command)
-        self._cycle += 1
+
+    def _event(self, observer: EpisodeObserver | None, text: str | None) -> None:
+        if observer is not None and text:
+            observer.on_event(self, text)
 
     def run(self, observer: EpisodeObserver | None = None) -> EpisodeResult:
         """Run to an outcome or the time limit; the result is scored from ground truth."""
         wall0 = time.perf_counter()
-        m, d = self.model, self.data
         self.scorer.spec = self.spec  # the spec may have been replaced after building
         if observer is not None:
             observer.on_start(self)
         step = 0
-        while d.time < self.spec.time_limit_s and not self.scorer.done:
+        while self.data.time < self.spec.time_limit_s and not self.scorer.done:
             if step % self.steps_per_cycle == 0:
-                self._sense_and_plan(observer)
-            d.ctrl[self.human_act] = self.human.targets(d.time, self.scorer.gripper_to_board_m())
-            mujoco.mj_step(m, d)
+                self.cycle(observer)
+            self._event(observer, self.world.step())
             step += 1
-            event = self.scorer.on_step(self.human)
-            if event and observer is not None:
-                observer.on_event(self, event)
+            self._event(observer, self.scorer.on_step())
         result = self.scorer.finish(
             perception_ms=self.perception_ms,
             ik_ms=self.ik_ms,
             wall_s=time.perf_counter() - wall0,
+            faults_injected={**self.faults.counts, **self.tracker.faults_injected},
         )
         if observer is not None:
             observer.on_end(self, result)
@@ -267,20 +231,29 @@ def build_episode(scenario: Scenario | str, seed: int) -> Episode:
     controller.reset(np.asarray(controller.ready_q, dtype=float))
     camera = DepthCamera(model, noise=spec.depth_noise if spec.depth_noise.enabled else None)
     tracker = SkeletonTracker(model, spec.skeleton_noise, rate_hz=spec.camera_rate_hz)
-    perceiver = Perceiver(perception_config(spec), rng=r_perception)
-    scorer = Scorer(model, data, spec, seed=int(seed), controller=controller, tracker=tracker)
+    p_config = perception_config(spec)
+    perceiver = Perceiver(p_config, rng=r_perception)
+    world = World(model, data, human, names)
+    faults = FaultInjector(spec.faults, r_faults, dt_s=1.0 / spec.camera_rate_hz)
+    scorer = Scorer(
+        world,
+        spec,
+        seed=int(seed),
+        perception=p_config,
+        insertion_depth_m=controller.config.insertion_depth_m,
+    )
     return Episode(
         spec=spec,
         seed=int(seed),
-        model=model,
-        data=data,
+        world=world,
         camera=camera,
         tracker=tracker,
         perceiver=perceiver,
         controller=controller,
-        human=human,
+        faults=faults,
         scorer=scorer,
-        rngs={"depth": r_depth, "skeleton": r_skeleton, "faults": r_faults},
+        rngs={"depth": r_depth, "skeleton": r_skeleton},
+        names=names,
     )
 
 

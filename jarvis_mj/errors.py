@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "JarvisError", "RenderError", "check_ranges"]
+__all__ = ["ConfigError", "JarvisError", "RenderError"]
 
 
 class JarvisError(Exception):
@@ -15,12 +15,3 @@ class ConfigError(JarvisError, ValueError):
 
 class RenderError(JarvisError, RuntimeError):
     """Headless rendering is unavailable (no EGL/OSMesa); the message says what to install."""
-
-
-def check_ranges(section: str, obj: object, ranges: tuple[tuple[str, float, float], ...]) -> None:
-    """Raise :class:`ConfigError` naming ``section.field`` unless each field is a number in
-    its closed range ``[lo, hi]`` (booleans are not numbers here)."""
-    for name, lo, hi in ranges:
-        v = getattr(obj, name)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
-            raise ConfigError(f"{section}.{name} must be in [{lo}, {hi}]; got {v!r}")

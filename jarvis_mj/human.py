@@ -17,8 +17,9 @@ from enum import Enum
 import mujoco
 import numpy as np
 
-from jarvis_mj.errors import ConfigError, check_ranges
+from jarvis_mj.errors import ConfigError
 from jarvis_mj.scene import SceneNames
+from perception.checks import Range, check_ranges, check_vector
 
 __all__ = [
     "HumanBehaviour",
@@ -66,26 +67,25 @@ class HumanBehaviour:
 
     def __post_init__(self) -> None:
         for name in ("offer_hand_pos", "drift_amplitude_m"):
-            arr = np.asarray(getattr(self, name), dtype=float)
-            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-                raise ConfigError(f"human.{name} must be 3 finite numbers; got {arr.tolist()!r}")
-            object.__setattr__(self, name, tuple(float(v) for v in arr))
+            value = check_vector(f"human.{name}", getattr(self, name), 3, ConfigError)
+            object.__setattr__(self, name, value)
         check_ranges(
-            "human",
             self,
-            (
-                ("board_roll_rad", -0.8, 0.8),
-                ("board_pitch_rad", -0.8, 0.8),
-                ("start_delay_s", 0.0, 10.0),
-                ("reach_duration_s", 0.2, 5.0),
-                ("retract_distance_m", 0.05, 0.35),
-                ("drift_period_s", 0.5, 60.0),
-                ("tremor_amplitude_m", 0.0, 0.01),
-                ("withdraw_trigger_m", 0.02, 0.5),
-                ("withdraw_hold_s", 0.0, 10.0),
-                ("withdraw_duration_s", 0.1, 3.0),
-                ("release_contact_s", 0.0, 2.0),
-            ),
+            {
+                "board_roll_rad": Range(-0.8, 0.8),
+                "board_pitch_rad": Range(-0.8, 0.8),
+                "start_delay_s": Range(0.0, 10.0),
+                "reach_duration_s": Range(0.2, 5.0),
+                "retract_distance_m": Range(0.05, 0.35),
+                "drift_period_s": Range(0.5, 60.0),
+                "tremor_amplitude_m": Range(0.0, 0.01),
+                "withdraw_trigger_m": Range(0.02, 0.5),
+                "withdraw_hold_s": Range(0.0, 10.0),
+                "withdraw_duration_s": Range(0.1, 3.0),
+                "release_contact_s": Range(0.0, 2.0),
+            },
+            ConfigError,
+            "human",
         )
 
 
@@ -171,7 +171,7 @@ def solve_arm_ik(
 def place_board_in_hand(model: mujoco.MjModel, data: mujoco.MjData, names: SceneNames) -> None:
     """Put the board's free joint where the weld wants it, given the hand's current pose."""
     mujoco.mj_kinematics(model, data)
-    hand = model.body("human/hand").id
+    hand = model.body(names.hand_body).id
     rel_pos, rel_quat = _weld_relpose(model, names)
     pos = data.xpos[hand] + data.xmat[hand].reshape(3, 3) @ rel_pos
     quat = np.zeros(4)
@@ -203,7 +203,7 @@ class HumanScript:
     def __post_init__(self) -> None:
         scratch = mujoco.MjData(self.model)
         b = self.behaviour
-        shoulder = self._site_pos(scratch, "human/shoulder")
+        shoulder = self._site_pos(scratch, self.names.shoulder_site)
         offer = np.array(b.offer_hand_pos)
         toward = offer - shoulder
         board_rot = board_world_rotation(toward, b.board_roll_rad, b.board_pitch_rad)

@@ -35,8 +35,17 @@ from jarvis_mj.faults import FaultConfig
 from jarvis_mj.human import HumanBehaviour
 from jarvis_mj.scene import BoardConfig, CameraConfig, HumanConfig, RobotConfig, SceneConfig
 from jarvis_mj.sensors import DepthNoise, SkeletonNoise
+from perception import PerceptionConfig
+from planner import ControllerConfig
 
-__all__ = ["EpisodeSpec", "Scenario", "builtin_names", "load_scenario"]
+__all__ = [
+    "EpisodeSpec",
+    "Scenario",
+    "builtin_names",
+    "controller_config",
+    "load_scenario",
+    "perception_config",
+]
 
 _TOP_KEYS = {
     "name",
@@ -141,6 +150,43 @@ class EpisodeSpec:
     faults: FaultConfig
 
 
+def _config(cls: type, overrides: dict[str, Any], where: str, **fixed: Any) -> Any:
+    """``cls(**overrides, **fixed)``; unknown fields and bad values reported as ConfigError."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ConfigError(
+            f"unknown field {where}.{unknown[0]}; accepted fields: {', '.join(sorted(names))}"
+        )
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
+    kwargs.update(fixed)
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        msg = f"{where}.{exc}" if _names_field(exc, names) else f"{where}: {exc}"
+        raise ConfigError(msg) from None
+
+
+def _names_field(exc: Exception, names: set[str]) -> bool:
+    return str(exc).split(" ", 1)[0] in names
+
+
+def perception_config(spec: EpisodeSpec) -> PerceptionConfig:
+    """The perception config of an episode: the scenario's overrides, the robot as reference."""
+    return _config(
+        PerceptionConfig,
+        spec.perception,
+        "perception",
+        robot_reference=tuple(spec.scene.robot.base_pos),
+    )
+
+
+def controller_config(spec: EpisodeSpec) -> ControllerConfig:
+    """The controller config: the scenario's overrides; it runs at the camera rate."""
+    overrides = {"control_rate_hz": spec.camera_rate_hz, **spec.controller}
+    return _config(ControllerConfig, overrides, "controller")
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario: its raw table plus where it came from."""
@@ -233,7 +279,7 @@ def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSp
         if not isinstance(table.get(section, {}), dict):
             raise ConfigError(f"{where}: [{section}] must be a table")
     try:
-        return EpisodeSpec(
+        spec = EpisodeSpec(
             scenario=name,
             expect=expect,
             time_limit_s=number("time_limit_s", 15.0, 1.0, 600.0),
@@ -249,6 +295,10 @@ def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSp
             controller=dict(table.get("controller", {})),
             faults=build_dataclass(FaultConfig, table.get("faults", {}), "faults"),
         )
+        # The perception and controller tables are checked now too, not when an episode runs.
+        perception_config(spec)
+        controller_config(spec)
+        return spec
     except ConfigError as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith(where) else f"{where}: {msg}") from None

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from jarvis_mj.errors import ConfigError, RenderError, check_ranges
+from jarvis_mj.errors import ConfigError, RenderError
 from jarvis_mj.scene import SceneNames
 from perception import CameraIntrinsics, DepthFrame, Skeleton
+from perception.checks import Range, check_ranges
 
 __all__ = [
     "DepthCamera",
@@ -53,17 +54,18 @@ class DepthNoise:
 
     def __post_init__(self) -> None:
         check_ranges(
-            "depth_noise",
             self,
-            (
-                ("sigma_at_1m_m", 0.0, 0.05),
-                ("quantization_at_1m_m", 0.0, 0.05),
-                ("edge_jump_m", 0.001, 1.0),
-                ("edge_dropout", 0.0, 1.0),
-                ("random_dropout", 0.0, 0.9),
-                ("min_range_m", 0.0, 2.0),
-                ("max_range_m", 0.5, 20.0),
-            ),
+            {
+                "sigma_at_1m_m": Range(0.0, 0.05),
+                "quantization_at_1m_m": Range(0.0, 0.05),
+                "edge_jump_m": Range(0.001, 1.0),
+                "edge_dropout": Range(0.0, 1.0),
+                "random_dropout": Range(0.0, 0.9),
+                "min_range_m": Range(0.0, 2.0),
+                "max_range_m": Range(0.5, 20.0),
+            },
+            ConfigError,
+            "depth_noise",
         )
 
     def apply(self, depth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -201,21 +203,18 @@ class SkeletonNoise:
 
     def __post_init__(self) -> None:
         check_ranges(
-            "skeleton_noise",
             self,
-            (
-                ("jitter_m", 0.0, 0.1),
-                ("latency_frames", 0, 30),
-                ("dropout_rate_hz", 0.0, 10.0),
-                ("dropout_max_s", 0.0, 5.0),
-                ("outlier_rate_hz", 0.0, 10.0),
-                ("outlier_max_frames", 1, 60),
-            ),
+            {
+                "jitter_m": Range(0.0, 0.1),
+                "latency_frames": Range(0, 30, integer=True),
+                "dropout_rate_hz": Range(0.0, 10.0),
+                "dropout_max_s": Range(0.0, 5.0),
+                "outlier_rate_hz": Range(0.0, 10.0),
+                "outlier_max_frames": Range(1, 60, integer=True),
+            },
+            ConfigError,
+            "skeleton_noise",
         )
-        if not isinstance(self.latency_frames, int) or not isinstance(self.outlier_max_frames, int):
-            raise ConfigError(
-                "skeleton_noise.latency_frames and outlier_max_frames must be integers"
-            )
 
 
 class SkeletonTracker:
@@ -242,6 +241,14 @@ class SkeletonTracker:
         self._outlier_joint = 0
         self.outliers_injected = 0
         self.dropouts_injected = 0
+
+    @property
+    def faults_injected(self) -> dict[str, int]:
+        """The tracker faults of this episode so far: ``skeleton_outlier`` bursts and
+        ``skeleton_dropout`` episodes (only those that happened)."""
+        counts = {"skeleton_outlier": self.outliers_injected}
+        counts["skeleton_dropout"] = self.dropouts_injected
+        return {k: v for k, v in counts.items() if v}
 
     def read(self, data: mujoco.MjData, rng: np.random.Generator) -> Skeleton:
         """The tracker's report at ``data.time``: call once per camera frame."""

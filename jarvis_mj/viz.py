@@ -35,6 +35,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun_loader_mjcf import MJCFLogger
 
+from jarvis_mj.scoring import CLEARANCE_RANGE_M
+
 if TYPE_CHECKING:
     from jarvis_mj.episode import Episode
     from jarvis_mj.scoring import EpisodeResult
@@ -256,9 +258,7 @@ class Recorder:
         self.log_truth(episode)
         if frame is not None:
             self.log_depth(frame)
-        skeleton = getattr(episode, "last_skeleton", None)
-        if skeleton is None:
-            skeleton = getattr(episode, "last_skeleton_raw", None)
+        skeleton = episode.last_skeleton
         if skeleton is not None:
             self._log_skeleton("raw", skeleton, (200, 200, 200))
         if result is not None:
@@ -439,9 +439,11 @@ class Recorder:
     ) -> None:
         """Scalars under ``metrics/``; a value that is not finite is skipped."""
         values = {
-            # The scorer's clearance of this cycle (ground truth), capped at its 0.5 m range.
-            "clearance_m": (c if (c := episode.scorer.clearance_m) < 0.5 else math.inf),
-            "min_clearance_m": float(getattr(episode.scorer, "min_clearance", math.inf)),
+            # The scorer's clearance of this cycle (ground truth), capped at its range.
+            "clearance_m": (
+                c if (c := episode.scorer.clearance_m) < CLEARANCE_RANGE_M else math.inf
+            ),
+            "min_clearance_m": float(episode.scorer.min_clearance),
             "perceived_clearance_m": float(command.clearance_m),
             "ik_ms": float(command.ik_ms),
             "gripper_opening": 1.0 - float(command.gripper) / 255.0,

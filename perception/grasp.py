@@ -47,10 +47,6 @@ __all__ = [
 _MIN_IN_PLANE = 0.1  # |in-plane component| of v̂_eh below which the fallback is used
 
 
-def _vec(v: np.ndarray, name: str = "vector") -> np.ndarray:
-    return vector_view(name, v)
-
-
 def _transform(t: np.ndarray) -> np.ndarray:
     arr = np.ascontiguousarray(t, dtype=np.float64)
     if arr.shape != (4, 4):
@@ -78,11 +74,11 @@ def grasp_axes(
         centroid: (3,) board centroid [m] (sign rule and fallback direction).
     """
     return _grasp_kernels.grasp_axes(
-        _vec(normal, "normal"),
-        _vec(elbow, "elbow"),
-        _vec(hand, "hand"),
-        _vec(camera_origin, "camera_origin"),
-        _vec(centroid, "centroid"),
+        vector_view("normal", normal),
+        vector_view("elbow", elbow),
+        vector_view("hand", hand),
+        vector_view("camera_origin", camera_origin),
+        vector_view("centroid", centroid),
         _MIN_IN_PLANE,
     )
 
@@ -105,9 +101,9 @@ def grasp_query_point(
     return _grasp_kernels.grasp_query_point(
         plane.normal,
         plane.offset,
-        _vec(elbow, "elbow"),
-        _vec(hand, "hand"),
-        _vec(z_axis, "z_axis"),
+        vector_view("elbow", elbow),
+        vector_view("hand", hand),
+        vector_view("z_axis", z_axis),
         _targets(target_points),
         extension_factor,
         margin_m,
@@ -128,7 +124,7 @@ def slide_onto_plane(plane: Plane, points: np.ndarray, camera_origin: np.ndarray
         points_view("points", points),
         plane.normal,
         plane.offset,
-        _vec(camera_origin, "camera_origin"),
+        vector_view("camera_origin", camera_origin),
         _MIN_RAY_SINE,
     )
 
@@ -143,8 +139,8 @@ def half_pixel_m(
     whose outward normal is ``direction`` (3,) — the mean inward offset of the outermost
     pixel sample of that edge."""
     return _grasp_kernels.half_pixel_m(
-        _vec(point, "point"),
-        _vec(direction, "direction"),
+        vector_view("point", point),
+        vector_view("direction", direction),
         _transform(world_from_camera),
         intrinsics.fx,
         intrinsics.fy,
@@ -175,7 +171,7 @@ def grasp_point(
         plane.normal,
         plane.offset,
         _targets(target_points),
-        _vec(query, "query"),
+        vector_view("query", query),
         _transform(world_from_camera),
         intrinsics.fx,
         intrinsics.fy,
@@ -214,8 +210,8 @@ def grasp_frame(
         plane,
         target_points,
         centroid,
-        _vec(elbow, "elbow"),
-        _vec(hand, "hand"),
+        vector_view("elbow", elbow),
+        vector_view("hand", hand),
         _transform(world_from_camera),
         intrinsics,
         extension_factor,

@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
 
 import numpy as np
 
 from perception.aoi import aoi_box, check_self_mask, crop_aoi_unchecked
+from perception.checks import Range, check_ranges
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
 from perception.grasp import grasp_frame_unchecked
@@ -48,6 +48,41 @@ from perception.types import (
 )
 
 __all__ = ["Perceiver", "PerceptionConfig"]
+
+
+_POSITIVE = Range(0, lo_open=True)
+_NON_NEGATIVE = Range(0)
+_UNIT = Range(0, 1, lo_open=True)
+_RANGES: dict[str, Range] = {
+    "forearm_radius_m": _POSITIVE,
+    "min_forearm_length_m": _POSITIVE,
+    "hand_sphere_radius_m": _POSITIVE,
+    "aoi_size_m": _POSITIVE,
+    "depth_min_m": _POSITIVE,
+    "depth_max_m": _POSITIVE,
+    "ransac_threshold_m": _POSITIVE,
+    "skeleton_hold_s": _POSITIVE,
+    "max_joint_jump_m": _POSITIVE,
+    "plane_reset_angle_deg": _POSITIVE,
+    "plane_reset_offset_m": _POSITIVE,
+    "grasp_reach_margin_m": _POSITIVE,
+    "hand_sphere_offset_m": _NON_NEGATIVE,
+    "aoi_offset_m": _NON_NEGATIVE,
+    "min_target_extent_m": _NON_NEGATIVE,
+    "grasp_edge_band_m": _NON_NEGATIVE,
+    "skeleton_smoothing": _UNIT,
+    "plane_smoothing": _UNIT,
+    "ransac_confidence": Range(0, 1, lo_open=True, hi_open=True),
+    "extension_factor": Range(1),
+    "ransac_max_iterations": Range(1, integer=True),
+    "ransac_batch_size": Range(1, integer=True),
+    "ransac_score_points": Range(3, integer=True),
+    "ransac_refine_rounds": Range(0, integer=True),
+    "min_plane_inliers": Range(3, integer=True),
+    "min_target_points": Range(3, integer=True),
+    "skeleton_max_burst_frames": Range(0, integer=True),
+    "seed": Range(0, integer=True),
+}
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -109,53 +144,9 @@ class PerceptionConfig:
             raise PerceptionError(f"robot_reference must be finite [m]; got {ref}")
         object.__setattr__(self, "robot_reference", tuple(float(v) for v in ref))
 
-        def check(name: str, ok: Callable[[float], bool], accepted: str) -> None:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not ok(value):
-                raise PerceptionError(f"{name} must be {accepted}; got {value!r}")
-
-        positive = ("> 0", lambda v: np.isfinite(v) and v > 0)
-        non_negative = (">= 0", lambda v: np.isfinite(v) and v >= 0)
-        unit_open = ("in (0, 1]", lambda v: 0 < v <= 1)
-        for name in (
-            "forearm_radius_m",
-            "min_forearm_length_m",
-            "hand_sphere_radius_m",
-            "aoi_size_m",
-            "depth_min_m",
-            "ransac_threshold_m",
-            "skeleton_hold_s",
-            "max_joint_jump_m",
-            "plane_reset_angle_deg",
-            "plane_reset_offset_m",
-            "grasp_reach_margin_m",
-        ):
-            check(name, positive[1], f"a finite number {positive[0]}")
-        for name in (
-            "hand_sphere_offset_m",
-            "aoi_offset_m",
-            "min_target_extent_m",
-            "grasp_edge_band_m",
-        ):
-            check(name, non_negative[1], f"a finite number {non_negative[0]}")
-        for name in ("skeleton_smoothing", "plane_smoothing"):
-            check(name, unit_open[1], unit_open[0])
-        check("depth_max_m", lambda v: v > self.depth_min_m, "> depth_min_m")
-        check("ransac_confidence", lambda v: 0 < v < 1, "in (0, 1)")
-        check("extension_factor", lambda v: np.isfinite(v) and v >= 1, "a finite number >= 1")
-        for name, low in (
-            ("ransac_max_iterations", 1),
-            ("ransac_batch_size", 1),
-            ("ransac_score_points", 3),
-            ("ransac_refine_rounds", 0),
-            ("min_plane_inliers", 3),
-            ("min_target_points", 3),
-            ("skeleton_max_burst_frames", 0),
-            ("seed", 0),
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-                raise PerceptionError(f"{name} must be an integer >= {low}; got {value!r}")
+        check_ranges(self, _RANGES, PerceptionError)
+        if not self.depth_max_m > self.depth_min_m:
+            raise PerceptionError(f"depth_max_m must be > depth_min_m; got {self.depth_max_m!r}")
         for name in ("hand_sphere", "skeleton_filter", "plane_filter"):
             if not isinstance(getattr(self, name), bool):
                 raise PerceptionError(f"{name} must be a bool; got {getattr(self, name)!r}")

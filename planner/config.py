@@ -3,72 +3,65 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
-import numpy as np
 import qpsolvers
 
+from perception.checks import Range, check_ranges, check_vector
 from planner.errors import PlannerError
 
 __all__ = ["ControllerConfig"]
 
 
-def _vec3(name: str, value: object) -> tuple[float, float, float]:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise PlannerError(f"{name} must be 3 finite numbers [m]; got {value!r}")
-    return (float(arr[0]), float(arr[1]), float(arr[2]))
-
-
-# name -> (low, high, low inclusive); all checked as finite real numbers.
-_RANGES: dict[str, tuple[float, float, bool]] = {
-    "control_rate_hz": (10.0, 2000.0, True),
-    "position_cost": (0.0, 1e3, False),
-    "orientation_cost": (0.0, 1e3, False),
-    "posture_cost": (0.0, 10.0, True),
-    "frame_lm_damping": (0.0, 10.0, True),
-    "solver_damping": (0.0, 1.0, True),
-    "collision_min_distance_m": (0.0, 0.3, True),
-    "contact_min_distance_m": (0.0, 0.3, True),
-    "bench_min_distance_m": (0.0, 0.2, True),
-    "collision_detection_distance_m": (0.0, 1.0, False),
-    "collision_gain": (0.0, 1.0, False),
-    "max_tcp_speed_m_s": (0.0, 2.0, False),
-    "near_human_tcp_speed_m_s": (0.0, 2.0, False),
-    "speed_far_separation_m": (0.0, 2.0, False),
-    "speed_near_separation_m": (0.0, 2.0, True),
-    "max_tcp_angular_speed_rad_s": (0.0, 10.0, False),
-    "joint_velocity_limit_rad_s": (0.0, 3.2, False),
-    "standoff_m": (0.02, 0.5, True),
-    "insertion_depth_m": (0.0, 0.05, True),
-    "latch_distance_m": (0.0, 0.5, True),
-    "new_offer_distance_m": (0.0, 0.5, False),
-    "target_filter_tau_s": (0.0, 5.0, True),
-    "pregrasp_tolerance_m": (1e-4, 0.1, True),
-    "pregrasp_tolerance_deg": (0.01, 45.0, True),
-    "grasp_tolerance_m": (1e-4, 0.05, True),
-    "grasp_tolerance_deg": (0.01, 20.0, True),
-    "perception_timeout_s": (0.0, 10.0, False),
-    "obstacle_memory_s": (0.0, 30.0, True),
-    "withdraw_distance_m": (0.01, 1.0, True),
-    "offer_settle_s": (0.0, 5.0, True),
-    "offer_settle_m": (0.001, 0.5, True),
-    "retry_after_s": (0.0, 60.0, True),
-    "close_min_s": (0.0, 5.0, True),
-    "close_timeout_s": (0.0, 10.0, False),
-    "gripper_still_rad_s": (0.0, 10.0, False),
-    "gripper_open_rad": (0.0, 0.8, True),
-    "gripper_empty_rad": (0.0, 0.8, True),
-    "release_distance_m": (0.0, 1.0, False),
-    "release_untracked_s": (0.0, 10.0, False),
-    "release_wait_timeout_s": (0.0, 60.0, False),
-    "back_off_min_s": (0.0, 10.0, True),
-    "unreachable_timeout_s": (0.0, 60.0, False),
-    "progress_epsilon_m": (0.0, 0.1, False),
-    "resync_threshold_rad": (0.0, 3.2, False),
-    "gripper_open_ctrl": (0.0, 255.0, True),
-    "gripper_closed_ctrl": (0.0, 255.0, True),
+# The accepted values of each number (perception.checks: finite, booleans excluded).
+_RANGES: dict[str, Range] = {
+    "control_rate_hz": Range(10.0, 2000.0),
+    "position_cost": Range(0.0, 1e3, lo_open=True),
+    "orientation_cost": Range(0.0, 1e3, lo_open=True),
+    "posture_cost": Range(0.0, 10.0),
+    "frame_lm_damping": Range(0.0, 10.0),
+    "solver_damping": Range(0.0, 1.0),
+    "collision_min_distance_m": Range(0.0, 0.3),
+    "contact_min_distance_m": Range(0.0, 0.3),
+    "bench_min_distance_m": Range(0.0, 0.2),
+    "collision_detection_distance_m": Range(0.0, 1.0, lo_open=True),
+    "collision_gain": Range(0.0, 1.0, lo_open=True),
+    "max_tcp_speed_m_s": Range(0.0, 2.0, lo_open=True),
+    "near_human_tcp_speed_m_s": Range(0.0, 2.0, lo_open=True),
+    "speed_far_separation_m": Range(0.0, 2.0, lo_open=True),
+    "speed_near_separation_m": Range(0.0, 2.0),
+    "max_tcp_angular_speed_rad_s": Range(0.0, 10.0, lo_open=True),
+    "joint_velocity_limit_rad_s": Range(0.0, 3.2, lo_open=True),
+    "standoff_m": Range(0.02, 0.5),
+    "insertion_depth_m": Range(0.0, 0.05),
+    "latch_distance_m": Range(0.0, 0.5),
+    "new_offer_distance_m": Range(0.0, 0.5, lo_open=True),
+    "target_filter_tau_s": Range(0.0, 5.0),
+    "pregrasp_tolerance_m": Range(1e-4, 0.1),
+    "pregrasp_tolerance_deg": Range(0.01, 45.0),
+    "grasp_tolerance_m": Range(1e-4, 0.05),
+    "grasp_tolerance_deg": Range(0.01, 20.0),
+    "perception_timeout_s": Range(0.0, 10.0, lo_open=True),
+    "obstacle_memory_s": Range(0.0, 30.0),
+    "withdraw_distance_m": Range(0.01, 1.0),
+    "offer_settle_s": Range(0.0, 5.0),
+    "offer_settle_m": Range(0.001, 0.5),
+    "retry_after_s": Range(0.0, 60.0),
+    "close_min_s": Range(0.0, 5.0),
+    "close_timeout_s": Range(0.0, 10.0, lo_open=True),
+    "gripper_still_rad_s": Range(0.0, 10.0, lo_open=True),
+    "gripper_open_rad": Range(0.0, 0.8),
+    "gripper_empty_rad": Range(0.0, 0.8),
+    "release_distance_m": Range(0.0, 1.0, lo_open=True),
+    "release_untracked_s": Range(0.0, 10.0, lo_open=True),
+    "release_wait_timeout_s": Range(0.0, 60.0, lo_open=True),
+    "back_off_min_s": Range(0.0, 10.0),
+    "unreachable_timeout_s": Range(0.0, 60.0, lo_open=True),
+    "progress_epsilon_m": Range(0.0, 0.1, lo_open=True),
+    "resync_threshold_rad": Range(0.0, 3.2, lo_open=True),
+    "gripper_open_ctrl": Range(0.0, 255.0),
+    "gripper_closed_ctrl": Range(0.0, 255.0),
+    "max_retries": Range(0, 100, integer=True),
 }
 
 
@@ -197,23 +190,9 @@ class ControllerConfig:
         available = tuple(qpsolvers.available_solvers)
         if self.solver not in available:
             raise PlannerError(f"solver must be one of {available}; got {self.solver!r}")
-        for name, (lo, hi, lo_incl) in _RANGES.items():
-            v = getattr(self, name)
-            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            ok = ok and (lo <= v if lo_incl else lo < v) and v <= hi
-            if not ok:
-                bracket = "[" if lo_incl else "("
-                raise PlannerError(f"{name} must be in {bracket}{lo}, {hi}]; got {v!r}")
+        check_ranges(self, _RANGES, PlannerError)
         for name in ("hold_position_m", "ready_position_m"):
-            object.__setattr__(self, name, _vec3(name, getattr(self, name)))
-        if (
-            isinstance(self.max_retries, bool)
-            or not isinstance(self.max_retries, int)
-            or not (0 <= self.max_retries <= 100)
-        ):
-            raise PlannerError(
-                f"max_retries must be an integer in [0, 100]; got {self.max_retries!r}"
-            )
+            object.__setattr__(self, name, check_vector(name, getattr(self, name), 3, PlannerError))
         if not isinstance(self.use_hand_sphere, bool):
             raise PlannerError(f"use_hand_sphere must be a bool; got {self.use_hand_sphere!r}")
         if self.near_human_tcp_speed_m_s > self.max_tcp_speed_m_s:

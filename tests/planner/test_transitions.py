@@ -109,7 +109,7 @@ def test_close_on_nothing_backs_off_missed_and_waits_for_the_gripper_to_open() -
 def test_stalled_needs_no_progress_for_the_timeout() -> None:
     cfg = ControllerConfig()
     m = _machine()
-    m.goal_p = np.array(cfg.ready_position_m) + [0.1, 0.0, 0.0]
+    m.goal_p = np.array(cfg.ready_position_m) + np.array([0.1, 0.0, 0.0])
     m.phase_t = 0.0
     m._best_err, m._best_t = math.inf, 0.0
     assert not m.stalled(_cycle(0.0))
