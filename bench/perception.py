@@ -7,7 +7,7 @@ an ``AxisAlignedBoundingBox`` → ``segment_plane(0.005, 3, 1000)`` → ``KDTree
 inlier to the paper's projected extended point. Errors are against the analytic truth.
 
 ``ours_first_update_s`` is the process's first update, which loads the compiled kernels
-(or compiles them, ~10 s, when numba's cache next to ``perception/_kernels.py`` is empty).
+(or compiles them, ~10 s, when numba's cache next to the ``perception/_*_kernels.py`` modules is empty).
 
 Writes ``bench/results/perception.json``. Open3D is optional (``pip install open3d``; needs
 Debian's ``libusb-1.0-0``); without it the Open3D keys are null.

@@ -26,9 +26,8 @@ from perception import (
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_every_exported_name_resolves() -> None:
-    for name in perception.__all__:
-        assert getattr(perception, name) is not None, name
+def test_the_design_names_are_exported() -> None:
+    # That every exported name resolves is tests/perception/test_init.py's.
     for name in (
         "Perceiver",
         "PerceptionConfig",
