@@ -44,6 +44,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _sensing_flag(parser: argparse.ArgumentParser) -> None:
+    from jarvis_mj.sensors import DEFAULT_SENSING, SENSING_MODES
+
+    parser.add_argument(
+        "--sensing",
+        choices=list(SENSING_MODES),
+        default=DEFAULT_SENSING,
+        help="how the depth camera measures: 'window' ray-casts only the pixels perception "
+        "reads (fast), 'full' renders the whole image (pictures, comparison); "
+        f"default {DEFAULT_SENSING}",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="jarvis-mj", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -54,6 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     ep.add_argument("--rrd", type=Path, help="save a Rerun recording here")
     ep.add_argument("--spawn", action="store_true", help="open the Rerun viewer live")
     ep.add_argument("--json", type=Path, help="write the episode record here")
+    _sensing_flag(ep)
 
     ev = sub.add_parser("eval", help="run a seeded batch and summarise success rates")
     ev.add_argument("--scenario", action="append", required=True, help="repeatable")
@@ -76,6 +90,7 @@ def _parser() -> argparse.ArgumentParser:
         help="with --executor ray: an existing cluster (e.g. 10.0.0.5:6379 or auto); "
         "default: start a local Ray instance on loopback",
     )
+    _sensing_flag(ev)
     ev.add_argument("--report", type=Path, metavar="DIR", help="write DIR/report.md and plots")
     ev.add_argument(
         "--compare", type=Path, metavar="OLD.jsonl", help="compare with an earlier --json file"
@@ -91,7 +106,7 @@ def _parser() -> argparse.ArgumentParser:
 def _episode(args: argparse.Namespace) -> int:
     from jarvis_mj.episode import build_episode
 
-    episode = build_episode(args.scenario, args.seed)
+    episode = build_episode(args.scenario, args.seed, sensing=args.sensing)
     observer = None
     if args.rrd is not None or args.spawn:
         from jarvis_mj.viz import Recorder
@@ -104,7 +119,8 @@ def _episode(args: argparse.Namespace) -> int:
         args.json.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
     handover = "-" if result.time_to_handover_s is None else f"{result.time_to_handover_s:.2f}"
     print(
-        f"{result.scenario} seed {result.seed}: {result.outcome} ({result.reason}); "
+        f"{result.scenario} seed {result.seed} ({result.sensing} sensing): {result.outcome} "
+        f"({result.reason}); "
         f"handover {handover} s, "
         f"min clearance {1000 * result.min_clearance_m:.0f} mm, sim {result.sim_s:.1f} s in "
         f"{result.wall_s:.1f} s wall"
@@ -139,6 +155,7 @@ def _eval(args: argparse.Namespace) -> int:
         record_failures=args.record_failures,
         executor=args.executor,
         address=args.address,
+        sensing=args.sensing,
     )
     summaries = summarize(records)
     print(format_table(summaries))

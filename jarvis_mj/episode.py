@@ -30,12 +30,13 @@ from jarvis_mj.scenario import (
 )
 from jarvis_mj.scene import SceneNames, build_physics, build_planning_model
 from jarvis_mj.scoring import EpisodeResult, Scorer
-from jarvis_mj.sensors import DepthCamera, SkeletonTracker
+from jarvis_mj.sensors import DEFAULT_SENSING, DepthCamera, SkeletonTracker, world_from_optical
 from jarvis_mj.world import World
-from perception import DepthFrame, Perceiver, PerceptionResult, Skeleton
+from perception import DepthFrame, Perceiver, PerceptionResult, Skeleton, aoi_pixel_window
 from planner import Command, HandoffController
 
 __all__ = [
+    "DEFAULT_SENSING",
     "Episode",
     "EpisodeObserver",
     "build_episode",
@@ -43,6 +44,11 @@ __all__ = [
     "perception_config",
     "run_episode",
 ]
+
+
+# The window sensor measures this many pixels beyond the AoI's window on each side: the depth
+# noise's edge test needs the neighbours of the window's outer pixels.
+WINDOW_MARGIN_PX = 4
 
 
 class EpisodeObserver(Protocol):
@@ -90,6 +96,7 @@ class Episode:
         self.arm_act = np.array([m.actuator(a).id for a in n.arm_actuators])
         self.grip_act = m.actuator(n.gripper_actuator).id
         self.driver_qadr = m.joint(n.driver_joint).qposadr[0]
+        self.camera_id = m.camera(n.camera).id
         self.steps_per_cycle = max(1, round(1.0 / (self.spec.camera_rate_hz * m.opt.timestep)))
         self.perception_ms: list[float] = []
         self.ik_ms: list[float] = []
@@ -97,6 +104,7 @@ class Episode:
         self.last_command: Command | None = None
         self.last_frame: DepthFrame | None = None
         self.last_skeleton: Skeleton | None = None
+        self.last_window: tuple[int, int, int, int] | None = None  # what window sensing measured
 
     @property
     def model(self) -> mujoco.MjModel:
@@ -131,12 +139,29 @@ class Episode:
         if observer is not None:
             observer.on_cycle(self, frame, result, command)
 
+    @property
+    def sensing(self) -> str:
+        """How the depth camera measures (``jarvis_mj.sensors.SENSING_MODES``)."""
+        return self.camera.sensing
+
     def sense(self) -> tuple[DepthFrame | None, Skeleton]:
         """The skeleton tracker's points and the depth frame the camera delivers."""
         skeleton = self.tracker.read(self.data, self.rngs["skeleton"])
         self.last_skeleton = skeleton
-        frame = self.camera.capture(self.data, self.rngs["depth"])
+        window = self.sensing_window(skeleton) if self.sensing == "window" else None
+        self.last_window = window
+        frame = self.camera.capture(self.data, self.rngs["depth"], window)
         return self.faults.on_frame(frame, self.last_frame), skeleton
+
+    def sensing_window(self, skeleton: Skeleton) -> tuple[int, int, int, int] | None:
+        """The pixel window a window sensor measures: the one perception will crop for this
+        skeleton (its AoI, projected with the calibration the robot believes), grown by
+        ``WINDOW_MARGIN_PX``; None when perception will crop nothing."""
+        box = self.perceiver.expected_aoi(skeleton)
+        if box is None:
+            return None
+        calibration = self.faults.calibration(world_from_optical(self.data, self.camera_id))
+        return aoi_pixel_window(box, self.camera.intrinsics, calibration, WINDOW_MARGIN_PX)
 
     def perceive(self, frame: DepthFrame | None, skeleton: Skeleton) -> PerceptionResult | None:
         """Perception of a new frame (a repeated one is not processed again), as it reaches
@@ -196,6 +221,7 @@ class Episode:
             ik_ms=self.ik_ms,
             wall_s=time.perf_counter() - wall0,
             faults_injected={**self.faults.counts, **self.tracker.faults_injected},
+            sensing=self.sensing,
         )
         if observer is not None:
             observer.on_end(self, result)
@@ -203,8 +229,11 @@ class Episode:
         return result
 
 
-def build_episode(scenario: Scenario | str, seed: int) -> Episode:
+def build_episode(scenario: Scenario | str, seed: int, sensing: str = DEFAULT_SENSING) -> Episode:
     """Sample the scenario with ``seed`` and build the world, sensors, perception and control.
+
+    ``sensing`` is how the depth camera measures (``window`` or ``full``, see
+    :class:`jarvis_mj.sensors.DepthCamera`); it is part of the episode and of its record.
 
     All randomness flows from one generator, ``np.random.default_rng(seed)``, split into
     independent streams (scenario draw, depth noise, tracker noise, RANSAC, faults).
@@ -229,7 +258,9 @@ def build_episode(scenario: Scenario | str, seed: int) -> Episode:
     place_board_in_hand(model, data, names)
     mujoco.mj_forward(model, data)
     controller.reset(np.asarray(controller.ready_q, dtype=float))
-    camera = DepthCamera(model, noise=spec.depth_noise if spec.depth_noise.enabled else None)
+    camera = DepthCamera(
+        model, noise=spec.depth_noise if spec.depth_noise.enabled else None, sensing=sensing
+    )
     tracker = SkeletonTracker(model, spec.skeleton_noise, rate_hz=spec.camera_rate_hz)
     p_config = perception_config(spec)
     perceiver = Perceiver(p_config, rng=r_perception)
@@ -258,7 +289,11 @@ def build_episode(scenario: Scenario | str, seed: int) -> Episode:
 
 
 def run_episode(
-    scenario: Scenario | str, seed: int, observer: EpisodeObserver | None = None
+    scenario: Scenario | str,
+    seed: int,
+    observer: EpisodeObserver | None = None,
+    sensing: str = DEFAULT_SENSING,
 ) -> EpisodeResult:
-    """Build and run one seeded episode: same scenario + seed => same outcome and metrics."""
-    return build_episode(scenario, seed).run(observer)
+    """Build and run one seeded episode: same scenario + seed + sensing => same outcome and
+    metrics."""
+    return build_episode(scenario, seed, sensing).run(observer)

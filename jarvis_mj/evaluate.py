@@ -21,11 +21,13 @@ from jarvis_mj.errors import ConfigError
 from jarvis_mj.executors import check_executor, execute
 from jarvis_mj.scenario import load_scenario
 from jarvis_mj.scoring import OUTCOMES
+from jarvis_mj.sensors import DEFAULT_SENSING, SENSING_MODES
 
 __all__ = [
     "ScenarioSummary",
     "format_table",
     "read_records",
+    "record_sensing",
     "run_batch",
     "summarize",
     "wilson_interval",
@@ -43,30 +45,38 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def _run_one(job: tuple[str, int], record_failures: str | None = None) -> dict[str, Any]:
+def _run_one(
+    job: tuple[str, int], record_failures: str | None = None, sensing: str = DEFAULT_SENSING
+) -> dict[str, Any]:
     scenario, seed = job
     from jarvis_mj.episode import run_episode
 
     try:
-        record = run_episode(scenario, seed).to_dict()
+        record = run_episode(scenario, seed, sensing=sensing).to_dict()
         if record_failures and not record["success"]:
-            # Same scenario + seed => the same episode: replay it with the recorder on.
+            # Same scenario + seed + sensing => the same episode: replay it, recorder on.
             from jarvis_mj.viz import Recorder
 
             safe = Path(scenario).stem.replace("/", "_")
             path = Path(record_failures) / f"{safe}_seed{seed}.rrd"
-            run_episode(scenario, seed, Recorder(rrd_path=path))
+            run_episode(scenario, seed, Recorder(rrd_path=path), sensing=sensing)
             record["rrd"] = str(path)
         return record
     except Exception as exc:  # a crash is a result to report, never a lost episode
         return {
             "scenario": scenario,
             "seed": seed,
+            "sensing": sensing,
             "outcome": "crash",
             "success": False,
             "reason": f"{type(exc).__name__}: {exc}",
             "traceback": traceback.format_exc(limit=5),
         }
+
+
+def record_sensing(record: dict[str, Any]) -> str:
+    """The sensing mode a record was measured with (records from before the field: full)."""
+    return str(record.get("sensing", "full"))
 
 
 def read_records(path: Path) -> list[dict[str, Any]]:
@@ -101,13 +111,17 @@ def run_batch(
     record_failures: Path | None = None,
     executor: str = "process",
     address: str | None = None,
+    sensing: str = DEFAULT_SENSING,
 ) -> list[dict[str, Any]]:
     """Run ``episodes`` seeds (``seed``, ``seed + 1``, ...) of each scenario.
 
     Each finished episode is appended to ``json_path`` at once, whichever executor
     (``jarvis_mj.executors``: "process" pool or "ray") ran it. Returns all records of this
-    batch (including those found in the file when resuming).
+    batch (including those found in the file when resuming: only those of the same
+    ``sensing``, so a resumed batch is the batch that was asked for).
     """
+    if sensing not in SENSING_MODES:
+        raise ConfigError(f"--sensing must be one of {list(SENSING_MODES)}; got {sensing!r}")
     if episodes < 1:
         raise ConfigError(f"--episodes must be at least 1; got {episodes}")
     workers = workers or os.cpu_count() or 1
@@ -121,7 +135,7 @@ def run_batch(
     done: list[dict[str, Any]] = []
     if resume:
         done = [r for r in read_records(json_path) if (r.get("_job"), r.get("seed")) in keys]
-        done = [r for r in done if r.get("outcome") != "crash"]
+        done = [r for r in done if r.get("outcome") != "crash" and record_sensing(r) == sensing]
     elif json_path.exists():
         json_path.unlink()
     finished = {(r["_job"], r["seed"]) for r in done}
@@ -134,7 +148,9 @@ def run_batch(
         bar = tqdm(total=len(todo), desc="episodes", unit="ep", leave=False)
     with json_path.open("a") as out:
         run = functools.partial(
-            _run_one, record_failures=None if record_failures is None else str(record_failures)
+            _run_one,
+            record_failures=None if record_failures is None else str(record_failures),
+            sensing=sensing,
         )
         for job, result in execute(todo, run, workers, executor, address):
             record = {**result, "_job": job[0]}

@@ -176,15 +176,22 @@ class FaultInjector:
         self.counts["yank"] += 1
         return f"fault: yank {np.round(cfg.yank_m, 3).tolist()} m"
 
+    def calibration(self, world_from_camera: np.ndarray) -> np.ndarray:
+        """The extrinsics the robot believes (4, 4), given the camera's true pose: off by the
+        bump when the camera was knocked after calibration."""
+        if not self.config.camera_bump_deg:
+            return world_from_camera
+        return world_from_camera @ self._bump
+
     def on_frame(
         self, frame: DepthFrame | None, last_frame: DepthFrame | None
     ) -> DepthFrame | None:
-        """What the camera delivers: ``frame`` with bumped extrinsics, no frame, or
+        """What the camera delivers: ``frame`` with the believed extrinsics, no frame, or
         ``last_frame`` (the last one delivered) again."""
         cfg = self.config
         if cfg.camera_bump_deg and frame is not None:
             frame = dataclasses.replace(
-                frame, world_from_camera=frame.world_from_camera @ self._bump
+                frame, world_from_camera=self.calibration(frame.world_from_camera)
             )
         if arrives(self.rng, cfg.depth_drop_rate_hz, self.dt_s):
             frame = None

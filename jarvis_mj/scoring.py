@@ -68,6 +68,7 @@ class EpisodeResult:
     reason: str
     faults_injected: dict[str, int] = field(default_factory=dict)
     cycles: int = 0
+    sensing: str = "full"
 
     WALL_CLOCK_FIELDS = ("perception_ms", "ik_ms", "wall_s")
 
@@ -145,15 +146,22 @@ class Scorer:
         return edge - self.insertion_depth_m * z
 
     def _clearance(self) -> float:
+        """True robot-human distance [m] (``inf`` beyond ``CLEARANCE_RANGE_M``): the pairs are
+        measured in order of their bounding-sphere lower bound, and a pair whose bound exceeds
+        the best distance so far cannot lower it (branch and bound)."""
         m, d = self.m, self.d
+        h, r = self.human_ids, self.robot_ids
+        centers = np.linalg.norm(d.geom_xpos[h][:, None, :] - d.geom_xpos[r][None, :, :], axis=2)
+        bound = centers - m.geom_rbound[h][:, None] - m.geom_rbound[r][None, :]
         best = math.inf
-        for h in self.human_ids:
-            for r in self.robot_ids:
-                center = float(np.linalg.norm(d.geom_xpos[h] - d.geom_xpos[r]))
-                if center - m.geom_rbound[h] - m.geom_rbound[r] > min(best, CLEARANCE_RANGE_M):
-                    continue
-                dist = mujoco.mj_geomDistance(m, d, int(r), int(h), CLEARANCE_RANGE_M, self._fromto)
-                best = min(best, dist)
+        for flat in np.argsort(bound, axis=None, kind="stable"):
+            i, j = divmod(int(flat), len(r))
+            if bound[i, j] > min(best, CLEARANCE_RANGE_M):
+                break
+            dist = mujoco.mj_geomDistance(
+                m, d, int(r[j]), int(h[i]), CLEARANCE_RANGE_M, self._fromto
+            )
+            best = min(best, dist)
         return best
 
     # -- every physics step --------------------------------------------------------------
@@ -218,6 +226,7 @@ class Scorer:
         ik_ms: list[float],
         wall_s: float,
         faults_injected: dict[str, int],
+        sensing: str = "full",
     ) -> EpisodeResult:
         """The episode's record; an episode still running at the time limit is judged now."""
         released_at = self.world.released_at
@@ -251,4 +260,5 @@ class Scorer:
             reason=self.reason,
             faults_injected=dict(faults_injected),
             cycles=self.cycles,
+            sensing=sensing,
         )

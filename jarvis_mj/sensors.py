@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import collections
 import math
+import os
 from dataclasses import dataclass
 
 import mujoco
@@ -20,6 +21,8 @@ from perception import CameraIntrinsics, DepthFrame, Skeleton
 from perception.checks import Range, check_ranges
 
 __all__ = [
+    "DEFAULT_SENSING",
+    "SENSING_MODES",
     "DepthCamera",
     "DepthNoise",
     "SkeletonNoise",
@@ -116,11 +119,28 @@ def world_from_optical(data: mujoco.MjData, camera_id: int) -> np.ndarray:
     return pose
 
 
-class DepthCamera:
-    """Renders metric z-depth from a model camera as a :class:`perception.DepthFrame`.
+SENSING_MODES = ("window", "full")
+"""How the depth camera measures: ``window`` ray-casts only the pixels perception will read,
+``full`` renders the whole image."""
+DEFAULT_SENSING = "full"
+"""The mode of an episode that names none."""
 
-    Only collision geometry (groups 0, 1, 3) is drawn: what a depth sensor sees of the robot is
+
+class DepthCamera:
+    """Metric z-depth from a model camera as a :class:`perception.DepthFrame`.
+
+    Only collision geometry (groups 0, 1, 3) is seen: what a depth sensor sees of the robot is
     its shape, and the visual meshes cost most of the render time on the CPU renderer.
+
+    Two ways of measuring the same pinhole camera, with the same z-depth convention and the
+    same noise model (:class:`DepthNoise`, edges included):
+
+    * ``full``: the whole image rendered with OpenGL (``mujoco.Renderer``).
+    * ``window``: one ray per pixel (``mujoco.mj_multiRay``, from the camera's optical centre
+      through the pixel centre) inside a pixel ``window``, the rest of the image no return
+      (0). Perception reads nothing outside the AoI's window, so this measures what it reads
+      at a fraction of the cost. The ray's direction has unit optical-z, so the distance
+      along it is the z-depth.
     """
 
     def __init__(
@@ -129,7 +149,10 @@ class DepthCamera:
         camera: str = SceneNames.camera,
         noise: DepthNoise | None = None,
         geom_groups: tuple[int, ...] = (0, 1, 3),
+        sensing: str = "full",
     ) -> None:
+        if sensing not in SENSING_MODES:
+            raise ConfigError(f"sensing must be one of {list(SENSING_MODES)}; got {sensing!r}")
         try:
             self._cam_id = model.camera(camera).id
         except KeyError:
@@ -140,39 +163,89 @@ class DepthCamera:
         width, height = (int(v) for v in model.cam_resolution[self._cam_id])
         if width <= 1 or height <= 1:
             width, height = 640, 480
+        self.model, self.sensing = model, sensing
         self.width, self.height = width, height
-        self.intrinsics = camera_intrinsics(model, camera, width, height)
+        self.intrinsics = k = camera_intrinsics(model, camera, width, height)
         self.noise = noise
-        try:
-            self._renderer = mujoco.Renderer(model, height=height, width=width)
-        except Exception as exc:  # the GL backend raises plain Exceptions of several kinds
-            raise RenderError(
-                "headless rendering is unavailable: MuJoCo could not create an OpenGL context "
-                f"(MUJOCO_GL={__import__('os').environ.get('MUJOCO_GL')!r}; {exc}). Install Mesa's "
-                "EGL (Debian: apt-get install libegl1 libgl1-mesa-dri) and set MUJOCO_GL=egl, or "
-                "use MUJOCO_GL=osmesa with libosmesa6."
-            ) from exc
-        self._renderer.enable_depth_rendering()
+        self.far_m = float(model.vis.map.zfar * model.stat.extent)
+        self._renderer: mujoco.Renderer | None = None
+        if sensing == "full":
+            self._renderer = _depth_renderer(model, width, height)
         self._option = mujoco.MjvOption()
         self._option.geomgroup[:] = 0
         for g in geom_groups:
             self._option.geomgroup[g] = 1
         self._option.sitegroup[:] = 0
+        self._geomgroup = np.asarray(self._option.geomgroup, dtype=np.uint8).copy()
+        # Ray directions in the optical frame for every pixel centre, unit optical z: (H, W, 3).
+        cols, rows = np.meshgrid(np.arange(width), np.arange(height))
+        self._rays_optical = np.stack(
+            [(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones((height, width))], axis=-1
+        )
 
     def render_clean(self, data: mujoco.MjData) -> np.ndarray:
-        """Noise-free z-depth (H, W) float32 [m], rows top-down."""
+        """Noise-free z-depth (H, W) float32 [m], rows top-down, of the whole image."""
+        if self._renderer is None:
+            self._renderer = _depth_renderer(self.model, self.width, self.height)
         self._renderer.update_scene(data, camera=self._cam_id, scene_option=self._option)
-        return np.asarray(self._renderer.render(), dtype=np.float32)
+        depth = np.asarray(self._renderer.render(), dtype=np.float32)
+        depth[depth >= 0.999 * self.far_m] = 0.0
+        return depth
 
-    def capture(self, data: mujoco.MjData, rng: np.random.Generator | None = None) -> DepthFrame:
-        """One depth frame at ``data.time``, with noise when configured (needs ``rng``)."""
-        depth = self.render_clean(data)
-        far = float(self._renderer.model.vis.map.zfar * self._renderer.model.stat.extent)
-        depth[depth >= 0.999 * far] = 0.0
-        if self.noise is not None and self.noise.enabled:
-            if rng is None:
-                raise ValueError("rng is required when depth noise is enabled")
-            depth = self.noise.apply(depth, rng)
+    def cast_clean(self, data: mujoco.MjData, window: tuple[int, int, int, int]) -> np.ndarray:
+        """Noise-free z-depth [m] of the pixels in ``window`` (row0, row1, col0, col1) by ray
+        casting: a (row1 - row0, col1 - col0) float32 array, 0 where a ray hits nothing."""
+        r0, r1, c0, c1 = _checked_window(window, self.height, self.width)
+        pose = world_from_optical(data, self._cam_id)
+        dirs = self._rays_optical[r0:r1, c0:c1].reshape(-1, 3) @ pose[:3, :3].T
+        n = dirs.shape[0]
+        dist = np.empty(n)
+        geomid = np.empty(n, dtype=np.int32)
+        mujoco.mj_multiRay(
+            self.model,
+            data,
+            pose[:3, 3].copy(),
+            dirs.reshape(-1),
+            self._geomgroup,
+            1,
+            -1,
+            geomid,
+            dist,
+            None,
+            n,
+            self.far_m,
+        )
+        dist[(geomid < 0) | (dist >= 0.999 * self.far_m)] = 0.0
+        return dist.astype(np.float32).reshape(r1 - r0, c1 - c0)
+
+    def capture(
+        self,
+        data: mujoco.MjData,
+        rng: np.random.Generator | None = None,
+        window: tuple[int, int, int, int] | None = None,
+    ) -> DepthFrame:
+        """One depth frame at ``data.time``, with noise when configured (needs ``rng``).
+
+        In ``window`` sensing only ``window`` (row0, row1, col0, col1) is measured; without
+        one the frame has no return anywhere. ``full`` sensing ignores ``window``.
+        """
+        noisy = self.noise is not None and self.noise.enabled
+        if noisy and rng is None:
+            raise ValueError("rng is required when depth noise is enabled")
+        if self.sensing == "full":
+            depth = self.render_clean(data)
+            if noisy:
+                assert self.noise is not None and rng is not None
+                depth = self.noise.apply(depth, rng)
+        else:
+            depth = np.zeros((self.height, self.width), dtype=np.float32)
+            if window is not None:
+                r0, r1, c0, c1 = _checked_window(window, self.height, self.width)
+                part = self.cast_clean(data, (r0, r1, c0, c1))
+                if noisy:
+                    assert self.noise is not None and rng is not None
+                    part = self.noise.apply(part, rng)
+                depth[r0:r1, c0:c1] = part
         return DepthFrame(
             depth_m=depth,
             intrinsics=self.intrinsics,
@@ -181,7 +254,36 @@ class DepthCamera:
         )
 
     def close(self) -> None:
-        self._renderer.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _checked_window(window: object, height: int, width: int) -> tuple[int, int, int, int]:
+    try:
+        r0, r1, c0, c1 = (int(v) for v in window)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        raise ConfigError(f"window must be (row0, row1, col0, col1); got {window!r}") from None
+    if not (0 <= r0 < r1 <= height and 0 <= c0 < c1 <= width):
+        raise ConfigError(
+            f"window must lie in the {height} x {width} image with row0 < row1, col0 < col1; "
+            f"got {window!r}"
+        )
+    return r0, r1, c0, c1
+
+
+def _depth_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    try:
+        renderer = mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # the GL backend raises plain Exceptions of several kinds
+        raise RenderError(
+            "headless rendering is unavailable: MuJoCo could not create an OpenGL context "
+            f"(MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}; {exc}). Install Mesa's "
+            "EGL (Debian: apt-get install libegl1 libgl1-mesa-dri) and set MUJOCO_GL=egl, or "
+            "use MUJOCO_GL=osmesa with libosmesa6."
+        ) from exc
+    renderer.enable_depth_rendering()
+    return renderer
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -7,7 +7,7 @@ mujoco or rerun, so it runs unchanged on a real sensor.
 See ``perception/README.md`` for the paper → code map.
 """
 
-from perception.aoi import AoiCloud, aoi_box, crop_aoi, project_points
+from perception.aoi import AoiCloud, aoi_box, aoi_pixel_window, crop_aoi, project_points
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
 from perception.grasp import grasp_axes, grasp_frame, grasp_point, grasp_query_point
@@ -67,6 +67,7 @@ __all__ = [
     "Sphere",
     "Status",
     "aoi_box",
+    "aoi_pixel_window",
     "crop_aoi",
     "fit_plane_lstsq",
     "fit_plane_ransac",

@@ -22,11 +22,12 @@ import numpy as np
 
 from perception import _aoi_kernels
 from perception.errors import PerceptionError
-from perception.types import Box, DepthFrame
+from perception.types import Box, CameraIntrinsics, DepthFrame
 
 __all__ = [
     "AoiCloud",
     "aoi_box",
+    "aoi_pixel_window",
     "camera_from_world",
     "check_self_mask",
     "crop_aoi",
@@ -108,6 +109,41 @@ def crop_aoi(
     """
     check_self_mask(self_mask, frame.depth_m.shape)
     return crop_aoi_unchecked(frame, box, depth_min_m, depth_max_m, self_mask)
+
+
+def aoi_pixel_window(
+    box: Box, intrinsics: CameraIntrinsics, world_from_camera: np.ndarray, margin_px: int = 0
+) -> tuple[int, int, int, int] | None:
+    """The pixel window (row0, row1, col0, col1) that :func:`crop_aoi` reads for ``box`` in
+    a camera with ``intrinsics`` at ``world_from_camera`` (4, 4), grown by ``margin_px`` on
+    every side and clipped to the image; None when the crop would read nothing (a corner
+    behind the camera, or the window off the image)."""
+    if not isinstance(box, Box):
+        raise PerceptionError(f"box must be a Box; got {type(box).__name__}")
+    if not isinstance(intrinsics, CameraIntrinsics):
+        raise PerceptionError(
+            f"intrinsics must be a CameraIntrinsics; got {type(intrinsics).__name__}"
+        )
+    wfc = np.ascontiguousarray(world_from_camera, dtype=np.float64)
+    if wfc.shape != (4, 4) or not np.all(np.isfinite(wfc)):
+        raise PerceptionError(f"world_from_camera must be a finite (4, 4) array; got {wfc.shape}")
+    if isinstance(margin_px, bool) or not isinstance(margin_px, int | np.integer) or margin_px < 0:
+        raise PerceptionError(f"margin_px must be an integer >= 0; got {margin_px!r}")
+    k = intrinsics
+    intr = np.array((k.fx, k.fy, k.cx, k.cy))
+    ok, r0, r1, c0, c1, _, _ = _aoi_kernels.aoi_window(
+        box.center - box.half_size,
+        box.center + box.half_size,
+        wfc,
+        intr,
+        k.width,
+        k.height,
+        _MIN_Z_M,
+    )
+    if not ok:
+        return None
+    m = int(margin_px)
+    return max(r0 - m, 0), min(r1 + m, k.height), max(c0 - m, 0), min(c1 + m, k.width)
 
 
 def check_self_mask(self_mask: np.ndarray | None, shape: tuple[int, ...]) -> None:

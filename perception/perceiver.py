@@ -17,6 +17,7 @@ Bad data never raises; only malformed inputs (shapes, dtypes, types) do.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 
@@ -37,6 +38,7 @@ from perception.skeleton import (
     is_degenerate,
 )
 from perception.types import (
+    Box,
     Capsule,
     DepthFrame,
     PerceptionResult,
@@ -197,6 +199,35 @@ class Perceiver:
         if self._own_rng:
             self.rng = np.random.default_rng(self.config.seed)
 
+    def _filtered(
+        self, skeleton: Skeleton, skeleton_filter: SkeletonFilter
+    ) -> tuple[Skeleton | None, bool]:
+        """Stage 1: the skeleton perception uses (filtered, when configured), and whether the
+        raw one was rejected."""
+        if self.config.skeleton_filter:
+            return skeleton_filter.update(skeleton)
+        return (skeleton, False) if skeleton.tracked else (None, True)
+
+    def expected_aoi(self, skeleton: Skeleton) -> Box | None:
+        """The AoI the next :meth:`update` with this raw ``skeleton`` will crop, computed
+        without changing any state (the skeleton filter runs on a copy).
+
+        A sensor that measures only what perception reads (a window of the depth image) asks
+        this before capturing. None when the update will crop nothing: no skeleton, a
+        degenerate one, or the hand not offered.
+        """
+        if not isinstance(skeleton, Skeleton):
+            raise PerceptionError(f"skeleton must be a Skeleton; got {type(skeleton).__name__}")
+        cfg = self.config
+        # The filter replaces its state objects on update (never mutates them): a shallow
+        # copy is an independent filter.
+        skel, _ = self._filtered(skeleton, copy.copy(self._skeleton_filter))
+        if skel is None or is_degenerate(skel.elbow, skel.hand, cfg.min_forearm_length_m):
+            return None
+        if not hand_offered(skel.elbow, skel.hand, self._reference):
+            return None
+        return aoi_box(skel.elbow, skel.hand, cfg.aoi_size_m, cfg.aoi_offset_m)
+
     def update(
         self, frame: DepthFrame, skeleton: Skeleton, self_mask: np.ndarray | None = None
     ) -> PerceptionResult:
@@ -233,10 +264,7 @@ class Perceiver:
             return PerceptionResult(status=status, timings_ms=timings, **fields)  # type: ignore[arg-type]
 
         # 1. skeleton
-        if cfg.skeleton_filter:
-            skel, rejected = self._skeleton_filter.update(skeleton)
-        else:
-            skel, rejected = (skeleton, False) if skeleton.tracked else (None, True)
+        skel, rejected = self._filtered(skeleton, self._skeleton_filter)
         lap("skeleton")
         if skel is None:
             return done(Status.NO_SKELETON, skeleton_rejected=rejected)
