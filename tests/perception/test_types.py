@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_design_names_are_exported() -> None:
-    # That every exported name resolves is tests/perception/test_init.py's.
+    # That every exported name resolves is tests/test_exports.py's.
     for name in (
         "Perceiver",
         "PerceptionConfig",
