@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -132,8 +133,43 @@ def _episode(args: argparse.Namespace) -> int:
     return 0
 
 
-def _eval(args: argparse.Namespace) -> int:
-    from jarvis_mj.evaluate import format_table, read_records, run_batch, summarize
+def _stopped(args: argparse.Namespace, argv: list[str], exc: BaseException) -> int:
+    """After SIGINT/SIGTERM stopped the batch (workers already stopped): what the file keeps,
+    and the command that finishes the batch."""
+    from jarvis_mj.evaluate import Terminated, batch_records
+
+    if isinstance(exc, Terminated):
+        what, code = "terminated (SIGTERM)", 128 + exc.signum
+    else:
+        what, code = "interrupted (SIGINT)", 130
+    total = len({(s, i) for s in args.scenario for i in range(args.episodes)})
+    done = len(batch_records(args.json, args.scenario, args.episodes, args.seed, args.sensing))
+    again = shlex.join(["jarvis-mj", *argv, *([] if args.resume else ["--resume"])])
+    print(
+        f"jarvis-mj: {what}: cancelled the pending episodes and stopped the workers; "
+        f"{args.json} keeps {done} of this batch's {total} episodes (complete lines only)",
+        file=sys.stderr,
+    )
+    if done < total:
+        print(f"jarvis-mj: to run the other {total - done}: {again}", file=sys.stderr)
+    return code
+
+
+def _eval(args: argparse.Namespace, argv: list[str]) -> int:
+    from jarvis_mj.evaluate import Terminated, stop_on_signals
+
+    # SIGTERM (timeout, CI, SLURM, Kubernetes) stops the batch as Ctrl-C does: no worker
+    # outlives the command, the file keeps complete lines only.
+    with stop_on_signals():
+        try:
+            return _eval_batch(args, argv)
+        except Terminated as exc:  # after the batch (summary, report): nothing to stop
+            print("jarvis-mj: terminated; finished episodes are in the JSON file", file=sys.stderr)
+            return 128 + exc.signum
+
+
+def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
+    from jarvis_mj.evaluate import Terminated, format_table, read_records, run_batch, summarize
 
     baseline = None
     if args.compare is not None:  # fail before the batch, not after it
@@ -144,19 +180,22 @@ def _eval(args: argparse.Namespace) -> int:
         from jarvis_mj.report import require_matplotlib
 
         require_matplotlib()
-    records = run_batch(
-        args.scenario,
-        args.episodes,
-        args.json,
-        workers=args.workers,
-        seed=args.seed,
-        resume=args.resume,
-        progress=not args.no_progress,
-        record_failures=args.record_failures,
-        executor=args.executor,
-        address=args.address,
-        sensing=args.sensing,
-    )
+    try:
+        records = run_batch(
+            args.scenario,
+            args.episodes,
+            args.json,
+            workers=args.workers,
+            seed=args.seed,
+            resume=args.resume,
+            progress=not args.no_progress,
+            record_failures=args.record_failures,
+            executor=args.executor,
+            address=args.address,
+            sensing=args.sensing,
+        )
+    except (KeyboardInterrupt, Terminated) as exc:
+        return _stopped(args, argv, exc)
     summaries = summarize(records)
     print(format_table(summaries))
     print(f"records: {args.json}")
@@ -201,12 +240,13 @@ def _bench(name: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
     try:
         if args.command == "episode":
             return _episode(args)
         if args.command == "eval":
-            return _eval(args)
+            return _eval(args, argv)
         if args.command == "scenarios":
             return _scenarios()
         return _bench(args.name)

@@ -3,16 +3,26 @@
 An interrupted run keeps every episode it finished; ``resume=True`` skips the (scenario, seed)
 pairs already in the file. The summary per scenario gives the success rate with a 95% Wilson
 interval, failure-mode counts, time to handover, worst clearance and latency percentiles.
+
+The results file has one writer: :func:`run_batch` holds an exclusive ``flock`` on it for the
+whole batch, so a second batch on the same file refuses at once. Before appending it repairs a
+torn last line (left by a run killed mid-write), and it leaves only complete lines however it
+stops. Readers count each episode once (:func:`record_key`; the last complete record wins).
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import functools
 import json
 import math
 import os
+import re
+import signal
+import sys
 import traceback
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,10 +35,14 @@ from jarvis_mj.sensors import DEFAULT_SENSING, SENSING_MODES
 
 __all__ = [
     "ScenarioSummary",
+    "Terminated",
+    "batch_records",
     "format_table",
     "read_records",
+    "record_key",
     "record_sensing",
     "run_batch",
+    "stop_on_signals",
     "summarize",
     "wilson_interval",
 ]
@@ -79,20 +93,170 @@ def record_sensing(record: dict[str, Any]) -> str:
     return str(record.get("sensing", "full"))
 
 
+def record_key(record: dict[str, Any]) -> tuple[Any, ...]:
+    """What makes two records the same episode: the scenario as run (``_job``), the seed, the
+    sensing mode (``full`` for records from before the field) and the ``variant`` if any."""
+    variant = record.get("variant")
+    return (
+        record.get("_job", record.get("scenario")),
+        record.get("seed"),
+        record_sensing(record),
+        None if variant is None else json.dumps(variant, sort_keys=True),
+    )
+
+
+_OBJECT_START = re.compile(r'\{"')
+
+
+def _parse_line(line: str) -> dict[str, Any] | None:
+    """One record, or ``None`` for a line that holds none.
+
+    A line that does not parse may be a torn record with a complete one appended to it (what a
+    resume did before torn tails were repaired): the complete record is its longest suffix that
+    parses as a record.
+    """
+    try:
+        record = json.loads(line)
+    except ValueError:
+        record = None
+        for m in reversed(list(_OBJECT_START.finditer(line, 1))):
+            try:
+                candidate = json.loads(line[m.start() :])
+            except ValueError:
+                continue
+            if isinstance(candidate, dict) and "seed" in candidate and "outcome" in candidate:
+                record = candidate
+                break
+    return record if isinstance(record, dict) else None
+
+
 def read_records(path: Path) -> list[dict[str, Any]]:
-    """The records of a JSON-lines file (a torn last line from a killed run is skipped)."""
-    records: list[dict[str, Any]] = []
+    """The records of a JSON-lines file, each episode (:func:`record_key`) once.
+
+    A torn line from a killed run is skipped; where the same episode appears more than once
+    (a crash retried by ``--resume``, or files concatenated), the last record counts, in the
+    place of the first.
+    """
+    by_key: dict[tuple[Any, ...], dict[str, Any]] = {}
     if not path.exists():
-        return records
-    for line in path.read_text().splitlines():
+        return []
+    for line in path.read_text(errors="replace").splitlines():
         line = line.strip()
-        if not line:
-            continue
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
-    return records
+        if line and (record := _parse_line(line)) is not None:
+            by_key[record_key(record)] = record
+    return list(by_key.values())
+
+
+class Terminated(BaseException):
+    """SIGTERM, as an exception in the main thread (see :func:`stop_on_signals`).
+
+    Like ``KeyboardInterrupt`` it is not an ``Exception``: an episode never turns it into a
+    ``crash`` record, and every ``finally`` on the way up runs (workers stopped, file closed).
+    """
+
+    def __init__(self, signum: int = signal.SIGTERM) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """Within this block SIGTERM raises :class:`Terminated` and SIGINT ``KeyboardInterrupt``
+    in the main thread, once: a further signal while the batch is stopping is ignored, so the
+    clean-up (cancel the episodes, stop the workers, close the file) is not cut short. The
+    previous handlers come back on exit.
+    """
+    fired = False
+
+    def handler(signum: int, frame: object) -> None:
+        nonlocal fired
+        if fired:
+            return
+        fired = True
+        if signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        raise Terminated(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def _lock(path: Path) -> int:
+    """Open ``path`` for appending (created if missing) under an exclusive, non-blocking flock.
+
+    The lock goes with the open file: it is released when the descriptor is closed or the
+    process dies, however it dies, so a killed run never leaves a stale lock behind.
+    """
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise ConfigError(
+            f"{path} is being written by another jarvis-mj eval; wait for it to finish "
+            "(or stop it), or write to another --json file"
+        ) from None
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def _repair_tail(fd: int) -> str | None:
+    """Make the file end at a complete line; say what was done (``None``: nothing to do).
+
+    A last line without its newline is either a complete record (kept, the newline added) or a
+    torn one (cut off: the file is truncated to the end of the last complete line).
+    """
+    size = os.fstat(fd).st_size
+    if size == 0 or os.pread(fd, 1, size - 1) == b"\n":
+        return None
+    start, end = 0, size
+    while end > 0:  # find the last newline, reading backwards
+        lo = max(0, end - 65536)
+        i = os.pread(fd, end - lo, lo).rfind(b"\n")
+        if i >= 0:
+            start = lo + i + 1
+            break
+        end = lo
+    tail = os.pread(fd, size - start, start)
+    if _parse_line(tail.decode(errors="replace").strip()) is not None:
+        os.write(fd, b"\n")
+        return "its last line had no newline; added one (the record is kept)"
+    os.ftruncate(fd, start)
+    return (
+        f"its last line was torn ({len(tail)} bytes, a run killed while writing it); "
+        "removed it (every complete record is kept)"
+    )
+
+
+def _append(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+def batch_records(
+    json_path: Path,
+    scenarios: Iterable[str],
+    episodes: int,
+    seed: int = 0,
+    sensing: str = DEFAULT_SENSING,
+) -> list[dict[str, Any]]:
+    """The records in ``json_path`` that finish episodes of this batch (what ``resume`` skips):
+    same scenario as run, a seed of the batch, same ``sensing``, not a crash."""
+    keys = set(_jobs(scenarios, episodes, seed))
+    return [
+        r
+        for r in read_records(json_path)
+        if (r.get("_job"), r.get("seed")) in keys
+        and r.get("outcome") != "crash"
+        and record_sensing(r) == sensing
+    ]
 
 
 def _jobs(scenarios: Iterable[str], episodes: int, seed: int) -> list[tuple[str, int]]:
@@ -119,6 +283,11 @@ def run_batch(
     (``jarvis_mj.executors``: "process" pool or "ray") ran it. Returns all records of this
     batch (including those found in the file when resuming: only those of the same
     ``sensing``, so a resumed batch is the batch that was asked for).
+
+    The file is locked for the whole batch (:class:`ConfigError` at once if another batch holds
+    it), a torn last line is repaired before appending (said on stderr), and an exception
+    (``KeyboardInterrupt``, :class:`Terminated`) stops the workers and leaves only complete
+    lines before it goes on.
     """
     if sensing not in SENSING_MODES:
         raise ConfigError(f"--sensing must be one of {list(SENSING_MODES)}; got {sensing!r}")
@@ -130,40 +299,50 @@ def run_batch(
     check_executor(executor, address)
     for s in scenarios:
         load_scenario(s)  # fail fast, naming the bad file or field
-    keys = {(s, sd) for s, sd in _jobs(scenarios, episodes, seed)}
     json_path.parent.mkdir(parents=True, exist_ok=True)
-    done: list[dict[str, Any]] = []
-    if resume:
-        done = [r for r in read_records(json_path) if (r.get("_job"), r.get("seed")) in keys]
-        done = [r for r in done if r.get("outcome") != "crash" and record_sensing(r) == sensing]
-    elif json_path.exists():
-        json_path.unlink()
-    finished = {(r["_job"], r["seed"]) for r in done}
-    todo = [j for j in _jobs(scenarios, episodes, seed) if j not in finished]
-    results = list(done)
+    fd = _lock(json_path)  # before anything touches the file
     bar = None
-    if progress:
-        from tqdm import tqdm
+    try:
+        done: list[dict[str, Any]] = []
+        if resume:
+            repaired = _repair_tail(fd)
+            if repaired is not None:
+                print(f"jarvis-mj: {json_path}: {repaired}", file=sys.stderr)
+            done = batch_records(json_path, scenarios, episodes, seed, sensing)
+        else:
+            os.ftruncate(fd, 0)
+        finished = {(r["_job"], r["seed"]) for r in done}
+        todo = [j for j in _jobs(scenarios, episodes, seed) if j not in finished]
+        results = list(done)
+        if progress:
+            from tqdm import tqdm
 
-        bar = tqdm(total=len(todo), desc="episodes", unit="ep", leave=False)
-    with json_path.open("a") as out:
+            bar = tqdm(total=len(todo), desc="episodes", unit="ep", leave=False)
         run = functools.partial(
             _run_one,
             record_failures=None if record_failures is None else str(record_failures),
             sensing=sensing,
         )
-        for job, result in execute(todo, run, workers, executor, address):
-            record = {**result, "_job": job[0]}
-            out.write(json.dumps(record, sort_keys=True) + "\n")
-            out.flush()
-            results.append(record)
-            if on_record is not None:
-                on_record(record)
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix_str(f"{record['_job']}#{record['seed']}: {record['outcome']}")
-    if bar is not None:
-        bar.close()
+        finished_jobs = execute(todo, run, workers, executor, address)
+        try:
+            for job, result in finished_jobs:
+                record = {**result, "_job": job[0]}
+                _append(fd, (json.dumps(record, sort_keys=True) + "\n").encode())
+                results.append(record)
+                if on_record is not None:
+                    on_record(record)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"{record['_job']}#{record['seed']}: {record['outcome']}")
+        finally:
+            finished_jobs.close()  # stops the workers if the loop is left early
+    finally:
+        if bar is not None:
+            bar.close()
+        try:
+            _repair_tail(fd)  # a write cut short by a signal leaves no partial line
+        finally:
+            os.close(fd)
     return results
 
 
