@@ -52,9 +52,11 @@ def test_a_killed_ray_worker_is_retried_and_every_episode_reported_once(tmp_path
                 return
 
     out = tmp_path / "kill.jsonl"
+    # Full sensing keeps each episode busy for seconds (a window-sensed "mine!" episode senses
+    # nothing and can finish before the first record is reported), so a worker is caught busy.
     records = run_batch(
         ["withhold"], 3, out, workers=2, seed=1000, progress=False, executor="ray",
-        on_record=kill_a_busy_worker,
+        on_record=kill_a_busy_worker, sensing="full",
     )  # fmt: skip
     assert killed, "no busy Ray worker was found to kill"
     lines = [json.loads(line) for line in out.read_text().splitlines()]
