@@ -1,10 +1,18 @@
-"""Closed-loop cost: one episode against the bare physics + renders it needs, recording overhead,
-and eval throughput with 1 and 2 workers. Ratios are measured side by side in one run.
+"""Closed-loop cost in both sensing modes, side by side in one run: one episode against the
+physics and sensing inside it, where the rest of the time goes, recording overhead, and eval
+throughput with 1 and 2 workers.
 
-Writes bench/results/loop.json with overhead_ratio (episode wall / bare physics + render),
-realtime_factor (sim seconds per wall second), recording_overhead_ratio (with / without Rerun),
-workers2_speedup (episodes per second with 2 workers / with 1), ray2_episodes_per_s (2 Ray
-workers on a local instance, its start-up included).
+Writes bench/results/loop.json. For each mode (``window_*``, ``full_*``): ``overhead_ratio``
+(episode wall / the physics steps + sensing of the same episode, timed inside it),
+``realtime_factor`` (sim seconds per wall second, one worker), ``workers2_speedup``
+(steady-state episodes per second with 2 workers / with 1, each worker's first episode and
+its start-up left out), and the wall time per camera cycle of each part of the loop
+(``*_ms_per_cycle``). The unprefixed
+keys (``overhead_ratio``, ``realtime_factor``, ``workers2_speedup``,
+``recording_overhead_ratio``) are the default mode's (window); ``window_speedup_vs_full`` is
+the full mode's episode wall over the window mode's; ``ray2_episodes_per_s`` is 2 Ray workers
+on a local instance, its start-up included. Goals (issue 14), fast mode: realtime factor >= 8,
+2-worker speed-up >= 1.8.
 """
 
 from __future__ import annotations
@@ -17,18 +25,21 @@ import tempfile
 import time
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 # This folder holds planner.py and perception.py: keep them from shadowing the packages.
 sys.path[0] = str(Path(__file__).resolve().parents[1])
 
-import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from jarvis_mj.episode import build_episode  # noqa: E402
+from jarvis_mj.episode import Episode, build_episode  # noqa: E402
 from jarvis_mj.evaluate import run_batch  # noqa: E402
+from jarvis_mj.scoring import Scorer  # noqa: E402
+from jarvis_mj.world import World  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "loop.json"
+WARMUP = 2  # records left out of a throughput: one per worker of the largest pool
 
 
 def _machine() -> dict[str, object]:
@@ -43,23 +54,51 @@ def _machine() -> dict[str, object]:
     return {"cores": os.cpu_count(), "cpu": cpu}
 
 
-def bare_cost(scenario: str, seed: int, sim_s: float) -> float:
-    """Wall time of the same physics steps and depth renders, with no perception or control."""
-    ep = build_episode(scenario, seed)
-    m, d = ep.model, ep.data
-    rng = np.random.default_rng(0)
-    t0 = time.perf_counter()
-    step = 0
-    while d.time < sim_s:
-        if step % ep.steps_per_cycle == 0:
-            ep.camera.capture(d, rng)
-        mujoco.mj_step(m, d)
-        step += 1
-    return time.perf_counter() - t0
+_PARTS = {
+    "sense": (Episode, "sense"),
+    "perceive": (Episode, "perceive"),
+    "plan": (Episode, "plan"),
+    "score_cycle": (Scorer, "on_cycle"),
+    "physics_step": (World, "step"),
+    "score_step": (Scorer, "on_step"),
+}
+_PARTS_S = tuple(f"{k}_s" for k in _PARTS)
 
 
-def episode_cost(scenario: str, seed: int, record: bool) -> tuple[float, float]:
-    ep = build_episode(scenario, seed)
+def timed_episode(scenario: str, seed: int, sensing: str) -> tuple[float, float, dict[str, float]]:
+    """Wall and sim time of one episode, and the wall time [s] of each part of the loop in it
+    (timers around the methods; ``other_s`` is the rest: the loop itself, observers' hooks)."""
+    totals = dict.fromkeys(_PARTS, 0.0)
+    originals = {}
+    for name, (cls, attr) in _PARTS.items():
+        fn = getattr(cls, attr)
+        originals[name] = fn
+
+        def timed(*args: Any, _fn: Any = fn, _name: str = name, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return _fn(*args, **kwargs)
+            finally:
+                totals[_name] += time.perf_counter() - t0
+
+        setattr(cls, attr, timed)
+    try:
+        ep = build_episode(scenario, seed, sensing=sensing)
+        t0 = time.perf_counter()
+        result = ep.run()
+        wall = time.perf_counter() - t0
+    finally:
+        for name, (cls, attr) in _PARTS.items():
+            setattr(cls, attr, originals[name])
+    parts = {f"{k}_s": v for k, v in totals.items()}
+    parts["other_s"] = wall - sum(totals.values())
+    parts["cycles"] = float(max(result.cycles, 1))
+    return wall, result.sim_s, parts
+
+
+def episode_cost(scenario: str, seed: int, sensing: str, record: bool) -> tuple[float, float]:
+    """Wall and sim time of one episode (with a Rerun recorder when ``record``)."""
+    ep = build_episode(scenario, seed, sensing=sensing)
     observer = None
     if record:
         from jarvis_mj.viz import Recorder
@@ -70,51 +109,86 @@ def episode_cost(scenario: str, seed: int, record: bool) -> tuple[float, float]:
     return time.perf_counter() - t0, result.sim_s
 
 
-def throughput(workers: int, episodes: int, executor: str = "process") -> float:
-    """Episodes per second of a nominal batch (Ray: including starting the local instance)."""
+def throughput(workers: int, episodes: int, sensing: str, executor: str = "process") -> float:
+    """Steady-state episodes per second of a nominal batch: the records after the first
+    ``WARMUP`` (which carry each worker's start-up: spawn, imports, kernel cache) over the time
+    they took. Ray: including starting the local instance, over the whole batch."""
     out = Path(tempfile.mkdtemp()) / f"{executor}{workers}.jsonl"
+    stamps: list[float] = []
     t0 = time.perf_counter()
-    run_batch(["nominal"], episodes, out, workers=workers, progress=False, executor=executor)
-    return episodes / (time.perf_counter() - t0)
+    run_batch(
+        ["nominal"], episodes, out, workers=workers, progress=False, executor=executor,
+        sensing=sensing, on_record=lambda _: stamps.append(time.perf_counter()),
+    )  # fmt: skip
+    if executor == "ray":
+        return episodes / (time.perf_counter() - t0)
+    # Counted from the WARMUP-th record on, whatever the worker count: then every worker has
+    # finished its first episode, and 1 and 2 workers are timed on the same seeds.
+    return (episodes - WARMUP) / (stamps[-1] - stamps[WARMUP - 1])
 
 
-def main() -> None:
-    quick = "--quick" in sys.argv
-    reps = 1 if quick else 3
-    walls, sims, bares, recs = [], [], [], []
+def measure(sensing: str, reps: int, n: int) -> dict[str, float]:
+    """One mode's figures; the overhead is measured inside the same episodes (timers around
+    sensing and the physics step), so the sensing cost is the episode's own (a window that
+    holds the gripper costs more than one that does not)."""
+    walls, sims, bases, recs, parts = [], [], [], [], []
     for i in range(reps):
-        wall, sim = episode_cost("nominal", i, record=False)
+        wall, sim, part = timed_episode("nominal", i, sensing)
         walls.append(wall)
         sims.append(sim)
-        bares.append(bare_cost("nominal", i, sim))
-        recs.append(episode_cost("nominal", i, record=True)[0])
-    wall, sim, bare, rec = (float(np.median(x)) for x in (walls, sims, bares, recs))
-    n = 2 if quick else 6
-    eps1 = throughput(1, n)
-    eps2 = throughput(2, n)
-    try:
-        import ray  # noqa: F401
-
-        eps_ray = throughput(2, n, executor="ray")
-    except ImportError:
-        eps_ray = None
-    figures = {
+        bases.append(part["sense_s"] + part["physics_step_s"])
+        parts.append(part)
+        recs.append(episode_cost("nominal", i, sensing, record=True)[0])
+    wall, sim, base, rec = (float(np.median(x)) for x in (walls, sims, bases, recs))
+    eps1 = throughput(1, n, sensing)
+    eps2 = throughput(2, n, sensing)
+    cycles = float(np.median([p["cycles"] for p in parts]))
+    per_cycle = {
+        f"{k.removesuffix('_s')}_ms_per_cycle": 1e3
+        * float(np.median([p[k] for p in parts]))
+        / cycles
+        for k in (*_PARTS_S, "other_s")
+    }
+    return {
         "episode_wall_s": wall,
         "episode_sim_s": sim,
-        "bare_physics_render_s": bare,
-        "overhead_ratio": wall / bare,
+        "physics_sensing_s": base,
+        "overhead_ratio": wall / base,
         "realtime_factor": sim / wall,
         "recording_wall_s": rec,
         "recording_overhead_ratio": rec / wall,
         "workers1_episodes_per_s": eps1,
         "workers2_episodes_per_s": eps2,
         "workers2_speedup": eps2 / eps1,
+        **per_cycle,
+    }
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    reps = 1 if quick else 3
+    n = 3 if quick else 8
+    modes = {sensing: measure(sensing, reps, n) for sensing in ("window", "full")}
+    try:
+        import ray  # noqa: F401
+
+        eps_ray: float | None = throughput(2, n, "window", executor="ray")
+    except ImportError:
+        eps_ray = None
+    window = modes["window"]
+    figures: dict[str, Any] = {
+        "overhead_ratio": window["overhead_ratio"],
+        "realtime_factor": window["realtime_factor"],
+        "workers2_speedup": window["workers2_speedup"],
+        "recording_overhead_ratio": window["recording_overhead_ratio"],
+        "window_speedup_vs_full": modes["full"]["episode_wall_s"] / window["episode_wall_s"],
+        **{f"{mode}_{k}": v for mode, figs in modes.items() for k, v in figs.items()},
         "ray2_episodes_per_s": eps_ray,
         "machine": _machine(),
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     for k, v in figures.items():
-        print(f"{k:28s} {v:.3f}" if isinstance(v, float) else f"{k:28s} {v}")
+        print(f"{k:40s} {v:.3f}" if isinstance(v, float) else f"{k:40s} {v}")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(figures, indent=2) + "\n")
     print(f"wrote {RESULTS}")

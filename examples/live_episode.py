@@ -29,10 +29,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--rrd", type=Path, help="save the recording here instead of spawning a viewer")
     ap.add_argument("--time-limit", type=float, help="cut the episode short [s of sim time]")
+    ap.add_argument(
+        "--sensing",
+        choices=["window", "full"],
+        default="full",
+        help="full: the whole depth image in the viewer; window: what the fast mode measures",
+    )
     args = ap.parse_args(argv)
 
-    # Same scenario + seed => the same episode, so a failure seen here can be replayed.
-    episode = build_episode(args.scenario, args.seed)
+    # Same scenario + seed + sensing => the same episode, so a failure seen here can be replayed.
+    episode = build_episode(args.scenario, args.seed, sensing=args.sensing)
     if args.time_limit is not None:
         # The episode spec is plain data; replace fields before running (the scorer follows).
         episode.spec = dataclasses.replace(episode.spec, time_limit_s=args.time_limit)

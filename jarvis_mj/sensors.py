@@ -122,7 +122,7 @@ def world_from_optical(data: mujoco.MjData, camera_id: int) -> np.ndarray:
 SENSING_MODES = ("window", "full")
 """How the depth camera measures: ``window`` ray-casts only the pixels perception will read,
 ``full`` renders the whole image."""
-DEFAULT_SENSING = "full"
+DEFAULT_SENSING = "window"
 """The mode of an episode that names none."""
 
 

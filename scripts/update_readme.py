@@ -2,10 +2,12 @@
 
     python scripts/update_readme.py [--episodes N] [--fault-episodes M] [--skip-eval]
 
-Runs ``jarvis-mj eval`` over the built-in scenarios (JSON lines in out/readme_eval.jsonl) and
-the fault suite (out/readme_faults.jsonl), then writes their tables and the numbers in
-bench/results/*.json between the README's ``<!-- figures:begin -->`` and
-``<!-- figures:end -->`` markers.
+Runs ``jarvis-mj eval`` over the built-in scenarios in both sensing modes (JSON lines in
+out/readme_eval.jsonl for ``--sensing window``, out/readme_eval_full.jsonl for ``--sensing
+full``; same seeds) and the fault suite (out/readme_faults.jsonl), then writes the success
+table, the window-vs-full comparison (Fisher's exact test per scenario, ``jarvis_mj.report``),
+the fault table and the numbers in bench/results/*.json between the README's
+``<!-- figures:begin -->`` and ``<!-- figures:end -->`` markers.
 """
 
 from __future__ import annotations
@@ -31,25 +33,28 @@ def _fail(why: str, path: Path) -> NoReturn:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--fault-episodes", type=int, default=24)
     ap.add_argument("--skip-eval", action="store_true")
     args = ap.parse_args()
     jsonl = ROOT / "out" / "readme_eval.jsonl"
+    full_jsonl = ROOT / "out" / "readme_eval_full.jsonl"
     faults_jsonl = ROOT / "out" / "readme_faults.jsonl"
     if not args.skip_eval:
         # Never build the README from an earlier run's lines: start from empty files.
-        for path in (jsonl, faults_jsonl):
+        for path in (jsonl, full_jsonl, faults_jsonl):
             path.unlink(missing_ok=True)
-        cmd = [sys.executable, "-m", "jarvis_mj", "eval", "--episodes", str(args.episodes)]
-        for s in SCENARIOS:
-            cmd += ["--scenario", s]
-        cmd += ["--json", str(jsonl), "--workers", "2", "--seed", "5000", "--no-progress"]
-        # No --min-success here, so a low success rate still exits 0 (it is a measured figure,
-        # and goes into the table); any non-zero exit means the eval itself failed.
-        proc = subprocess.run(cmd, check=False, cwd=ROOT)
-        if proc.returncode != 0:
-            _fail(f"`jarvis-mj eval` exited {proc.returncode}", jsonl)
+        for sensing, path in (("window", jsonl), ("full", full_jsonl)):
+            cmd = [sys.executable, "-m", "jarvis_mj", "eval", "--episodes", str(args.episodes)]
+            for s in SCENARIOS:
+                cmd += ["--scenario", s]
+            cmd += ["--json", str(path), "--workers", "2", "--seed", "5000", "--no-progress"]
+            cmd += ["--sensing", sensing]
+            # No --min-success here, so a low success rate still exits 0 (it is a measured
+            # figure, and goes into the table); any non-zero exit means the eval itself failed.
+            proc = subprocess.run(cmd, check=False, cwd=ROOT)
+            if proc.returncode != 0:
+                _fail(f"`jarvis-mj eval --sensing {sensing}` exited {proc.returncode}", path)
     sys.path.insert(0, str(ROOT))
     sys.path.insert(0, str(ROOT / "scripts"))
     import faults_report
@@ -62,22 +67,34 @@ def main() -> None:
     from jarvis_mj.evaluate import format_table, read_records, summarize
 
     records = read_records(jsonl)
+    full = read_records(full_jsonl)
     faults = read_records(faults_jsonl)
     if not args.skip_eval:
         expected = args.episodes * len(SCENARIOS)
-        if len(records) != expected:
-            _fail(f"{len(records)} episode records, expected {expected}", jsonl)
+        for got, path in ((records, jsonl), (full, full_jsonl)):
+            if len(got) != expected:
+                _fail(f"{len(got)} episode records, expected {expected}", path)
         if len(faults) != args.fault_episodes:
             _fail(
                 f"{len(faults)} fault-suite records, expected {args.fault_episodes}", faults_jsonl
             )
-    elif not records or not faults:
-        _fail("--skip-eval: no earlier records to use", jsonl if not records else faults_jsonl)
+    elif not records or not full or not faults:
+        files = ((jsonl, records), (full_jsonl, full), (faults_jsonl, faults))
+        _fail("--skip-eval: no earlier records to use", next(p for p, r in files if not r))
+    from jarvis_mj import report
+
+    n_per = len(records) // len(SCENARIOS)
     parts = [
-        f"Success rates from `jarvis-mj eval` ({args.episodes} seeded episodes per scenario, "
-        f"seeds from 5000; {len(records)} episodes in `out/readme_eval.jsonl`):",
+        f"Success rates from `jarvis-mj eval --sensing window` ({n_per} seeded episodes per "
+        f"scenario, seeds from 5000; {len(records)} episodes in `out/readme_eval.jsonl`):",
         "",
         format_table(summarize(records)),
+        "",
+        "Window sensing against the full render, same scenarios and seeds (`--sensing full`, "
+        f"{len(full)} episodes in `out/readme_eval_full.jsonl`; old = full, new = window; "
+        "Fisher's exact test per scenario):",
+        "",
+        report.format_comparison(report.compare(full, records)),
         "",
         f"Robustness: `jarvis-mj eval --scenario faults --episodes {args.fault_episodes} "
         "--seed 0` (goals: hand contacts 0, crashes 0):",

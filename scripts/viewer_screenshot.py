@@ -54,7 +54,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "viewer.png")
     args = ap.parse_args()
     rrd = ROOT / "out" / "screenshot.rrd"
-    episode = build_episode(args.scenario, args.seed)
+    episode = build_episode(args.scenario, args.seed, sensing="full")  # the whole image
     episode.run(_StopAfterPhase(args.until_phase, 0.4, rrd_path=rrd, play_state="following"))
     if shutil.which("xvfb-run") is None:
         sys.exit("xvfb-run not found: apt-get install xvfb mesa-vulkan-drivers")

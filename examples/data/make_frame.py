@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--after-s", type=float, default=2.0, help="earliest frame time [s]")
     args = ap.parse_args(argv)
 
-    episode = build_episode(args.scenario, args.seed)
+    episode = build_episode(args.scenario, args.seed, sensing="full")  # the whole image
     grab = _FirstOkFrame(args.after_s)
     try:
         episode.run(grab)
