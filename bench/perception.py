@@ -1,8 +1,15 @@
 """Perception latency and accuracy: our Perceiver vs the Open3D pipeline a user would write.
 
-Both run in this process on the same synthetic 640×480 frames (``tests/perception/synth.py``:
-a 100×80 mm board at ~1.5 m held in a hand, 1.5 mm depth noise, 2 % dropped pixels, 5 %
-flying pixels). Open3D: full-frame ``PointCloud.create_from_depth_image`` → AoI crop with
+Both run in this process on the same synthetic 640×480 frames (``tests/perception/synth.py``):
+the unprefixed keys on ``make_scene`` frames (a 100×80 mm board at ~1.5 m held in a hand of
+spheres, 1.5 mm depth noise, 2 % dropped pixels, 5 % flying pixels); the ``*_hand_0.9m_*`` and
+``*_hand_1.5m_*`` keys on ``make_hand_scene`` frames (issue 18: a rounded palm, thumb and finger
+pinching a random 60–160 × 50–120 mm board at a random tilt, the camera 0.9 or 1.5 m away,
+Kinect-like noise 1.5 mm·z², full frames with a far wall; grasp truth the far-edge rule on the
+board's part inside the AoI); the ``*_adult_hand_*`` keys on ``make_adult_hand_scene`` frames
+(issue 17: an adult's flat palm, the thumb on the board and the fingers curled under it, the
+board's plane 4–5 cm from the palm centre, statures 1.50–1.95 m, left and right hands, a
+100×80 mm board, the camera 0.9–1.5 m away, full frames). Open3D: full-frame ``PointCloud.create_from_depth_image`` → AoI crop with
 an ``AxisAlignedBoundingBox`` → ``segment_plane(0.005, 3, 1000)`` → ``KDTreeFlann`` nearest
 inlier to the paper's projected extended point. Errors are against the analytic truth.
 
@@ -29,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "perception"))
 
-from synth import Scene, angle_deg, make_scene  # noqa: E402
+from synth import Scene, angle_deg, make_adult_hand_scene, make_hand_scene, make_scene  # noqa: E402
 
 from perception import Perceiver, PerceptionConfig, aoi_box  # noqa: E402
 
@@ -40,6 +47,8 @@ except ImportError:  # optional extra
 
 SCENES = 40
 REPEATS = 5
+DISTANCES_M = (0.9, 1.5)
+HAND_SCENES = 30  # per distance
 
 
 def machine() -> dict[str, object]:
@@ -87,75 +96,114 @@ def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values), q))
 
 
-def main() -> None:
-    cfg = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0))
-    scenes = [make_scene(seed, dropout=0.02, flying_pixels=0.05) for seed in range(SCENES)]
+def measure(
+    scenes: list[Scene], cfg: PerceptionConfig, truth_in_aoi: bool
+) -> dict[str, list[float]]:
+    """Interleaved timings and errors of ours and Open3D on ``scenes``."""
     perceiver = Perceiver(cfg)
-    ours_ms, ours_n, ours_g = [], [], []
-    o3d_ms, o3d_n, o3d_g = [], [], []
-    if o3d is not None:
-        o3d.utility.random.seed(0)
-        o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
-    # The first update loads the compiled kernels (numba's on-disk cache; compiles them
-    # when there is none yet): a once-per-process cost, reported, not part of the latency.
-    t0 = time.perf_counter()
-    perceiver.update(scenes[0].frame, scenes[0].skeleton)
-    first_update_s = time.perf_counter() - t0
+    out: dict[str, list[float]] = {k: [] for k in ("ms", "n", "g", "o_ms", "o_n", "o_g")}
     for sc in scenes:  # warm-up
         perceiver.reset()
         perceiver.update(sc.frame, sc.skeleton)
         if o3d is not None:
             open3d_pipeline(sc, cfg)
     for sc in scenes:
-        truth = sc.true_grasp_point(cfg.extension_factor, cfg.grasp_reach_margin_m)
+        if truth_in_aoi:
+            box = aoi_box(sc.skeleton.elbow, sc.skeleton.hand, cfg.aoi_size_m, cfg.aoi_offset_m)
+            truth = sc.true_grasp_point_in(box, cfg.extension_factor, cfg.grasp_reach_margin_m)
+        else:
+            truth = sc.true_grasp_point(cfg.extension_factor, cfg.grasp_reach_margin_m)
         for rep in range(REPEATS):
             perceiver.reset()  # independent scenes: no filter state carried over
             t0 = time.perf_counter()
             result = perceiver.update(sc.frame, sc.skeleton)
-            ours_ms.append((time.perf_counter() - t0) * 1e3)
+            out["ms"].append((time.perf_counter() - t0) * 1e3)
             if rep == 0:
                 if result.ok:
-                    ours_n.append(angle_deg(result.plane.normal, sc.board.normal))
-                    ours_g.append(float(np.linalg.norm(result.grasp.position - truth)) * 1e3)
+                    out["n"].append(angle_deg(result.plane.normal, sc.board.normal))
+                    out["g"].append(float(np.linalg.norm(result.grasp.position - truth)) * 1e3)
                 else:
                     print(f"ours: {result.status.name} on a scene (counted as inf error)")
-                    ours_n.append(np.inf)
-                    ours_g.append(np.inf)
+                    out["n"].append(np.inf)
+                    out["g"].append(np.inf)
             if o3d is None:
                 continue
             t0 = time.perf_counter()
             normal, grasp = open3d_pipeline(sc, cfg)
-            o3d_ms.append((time.perf_counter() - t0) * 1e3)
+            out["o_ms"].append((time.perf_counter() - t0) * 1e3)
             if rep == 0:
-                o3d_n.append(angle_deg(normal, sc.board.normal))
-                o3d_g.append(float(np.linalg.norm(grasp - truth)) * 1e3)
+                out["o_n"].append(angle_deg(normal, sc.board.normal))
+                out["o_g"].append(float(np.linalg.norm(grasp - truth)) * 1e3)
+    return out
 
-    out: dict[str, object] = {
-        "ours_median_ms": percentile(ours_ms, 50),
-        "ours_p99_ms": percentile(ours_ms, 99),
-        "open3d_median_ms": percentile(o3d_ms, 50) if o3d_ms else None,
-        "open3d_p99_ms": percentile(o3d_ms, 99) if o3d_ms else None,
-        "speedup_vs_open3d": None,
-        "ours_normal_err_deg": float(np.median(ours_n)),
-        "ours_grasp_err_mm": float(np.median(ours_g)),
-        "ours_normal_err_p95_deg": percentile(ours_n, 95),
-        "ours_grasp_err_p95_mm": percentile(ours_g, 95),
-        "open3d_normal_err_deg": float(np.median(o3d_n)) if o3d_n else None,
-        "open3d_grasp_err_mm": float(np.median(o3d_g)) if o3d_g else None,
-        "open3d_normal_err_p95_deg": percentile(o3d_n, 95) if o3d_n else None,
-        "open3d_grasp_err_p95_mm": percentile(o3d_g, 95) if o3d_g else None,
-        "ours_first_update_s": first_update_s,
-        "open3d_version": o3d.__version__ if o3d is not None else None,
-        "frames": len(ours_ms),
-        "machine": machine(),
-        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+
+def summary(m: dict[str, list[float]], prefix: str = "") -> dict[str, object]:
+    """The JSON keys of one measurement, named with ``prefix``."""
+    p = prefix
+    res: dict[str, object] = {
+        f"ours_{p}median_ms": percentile(m["ms"], 50),
+        f"ours_{p}p99_ms": percentile(m["ms"], 99),
+        f"open3d_{p}median_ms": percentile(m["o_ms"], 50) if m["o_ms"] else None,
+        f"open3d_{p}p99_ms": percentile(m["o_ms"], 99) if m["o_ms"] else None,
+        f"speedup_{p}vs_open3d": None,
+        f"ours_{p}normal_err_deg": float(np.median(m["n"])),
+        f"ours_{p}grasp_err_mm": float(np.median(m["g"])),
+        f"ours_{p}normal_err_p95_deg": percentile(m["n"], 95),
+        f"ours_{p}grasp_err_p95_mm": percentile(m["g"], 95),
+        f"open3d_{p}normal_err_deg": float(np.median(m["o_n"])) if m["o_n"] else None,
+        f"open3d_{p}grasp_err_mm": float(np.median(m["o_g"])) if m["o_g"] else None,
+        f"open3d_{p}normal_err_p95_deg": percentile(m["o_n"], 95) if m["o_n"] else None,
+        f"open3d_{p}grasp_err_p95_mm": percentile(m["o_g"], 95) if m["o_g"] else None,
     }
-    if o3d_ms:
-        out["speedup_vs_open3d"] = out["open3d_median_ms"] / out["ours_median_ms"]
-    else:
+    if m["o_ms"]:
+        res[f"speedup_{p}vs_open3d"] = percentile(m["o_ms"], 50) / percentile(m["ms"], 50)
+    return res
+
+
+def main() -> None:
+    cfg = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0))
+    scenes = [make_scene(seed, dropout=0.02, flying_pixels=0.05) for seed in range(SCENES)]
+    if o3d is not None:
+        o3d.utility.random.seed(0)
+        o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+    # The first update loads the compiled kernels (numba's on-disk cache; compiles them
+    # when there is none yet): a once-per-process cost, reported, not part of the latency.
+    t0 = time.perf_counter()
+    Perceiver(cfg).update(scenes[0].frame, scenes[0].skeleton)
+    first_update_s = time.perf_counter() - t0
+    base = measure(scenes, cfg, truth_in_aoi=False)
+    out: dict[str, object] = summary(base)
+    # Rounded-palm hand scenes (issue 18) at each camera distance, full frames with a far
+    # wall, Kinect-like noise 1.5 mm z^2, random 60-160 x 50-120 mm boards and tilts.
+    for dist in DISTANCES_M:
+        hand = [
+            make_hand_scene(1000 + s, camera_distance_m=dist, window_only=False)
+            for s in range(HAND_SCENES)
+        ]
+        out.update(summary(measure(hand, cfg, truth_in_aoi=True), f"hand_{dist:.1f}m_"))
+    # Adult hands (issue 17): statures 1.50-1.95 m, every third one left-handed.
+    rng = np.random.default_rng(17)
+    adult = [
+        make_adult_hand_scene(
+            2000 + s, float(rng.uniform(1.50, 1.95)), left=s % 3 == 2, window_only=False
+        )
+        for s in range(HAND_SCENES)
+    ]
+    out.update(summary(measure(adult, cfg, truth_in_aoi=True), "adult_hand_"))
+    out.update(
+        {
+            "ours_first_update_s": first_update_s,
+            "open3d_version": o3d.__version__ if o3d is not None else None,
+            "frames": len(base["ms"]),
+            "hand_frames_per_distance": HAND_SCENES * REPEATS,
+            "machine": machine(),
+            "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        }
+    )
+    if o3d is None:
         print("note: open3d is not importable; its figures are null (pip install open3d)")
     for key, value in out.items():
-        print(f"{key:28s} {value:.3f}" if isinstance(value, float) else f"{key:28s} {value}")
+        print(f"{key:36s} {value:.3f}" if isinstance(value, float) else f"{key:36s} {value}")
     path = ROOT / "bench" / "results" / "perception.json"
     path.write_text(json.dumps(out, indent=2) + "\n")
     print(f"wrote {path}")

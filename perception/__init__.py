@@ -22,6 +22,7 @@ from perception.ransac import (
 from perception.segment import (
     BoardSegment,
     Segmenter,
+    hand_tolerances,
     largest_component,
     planar_extent,
     segment_board,
@@ -29,6 +30,7 @@ from perception.segment import (
 from perception.skeleton import (
     SkeletonFilter,
     forearm_capsule,
+    hand_length,
     hand_offered,
     hand_sphere,
     is_degenerate,
@@ -77,8 +79,10 @@ __all__ = [
     "grasp_frame",
     "grasp_point",
     "grasp_query_point",
+    "hand_length",
     "hand_offered",
     "hand_sphere",
+    "hand_tolerances",
     "is_degenerate",
     "largest_component",
     "planar_extent",

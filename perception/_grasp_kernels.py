@@ -5,7 +5,8 @@
 * :func:`grasp_query_point` – the extended point projected on the plane (eqs. 5–6);
 * :func:`slide_points`, :func:`half_pixel_m`, :func:`grasp_point` – the edge search
   (eq. 7): points slid along their rays onto the plane, the edge band, half a pixel;
-* :func:`grasp_frame` – all of the above in one call (the Perceiver's path).
+* :func:`grasp_frame` – all of the above in one call (the Perceiver's path);
+* :func:`nearest_point_grasp` – eq. 7 verbatim (``grasp_rule = "nearest_point"``).
 
 No input checks: :mod:`perception.grasp` checks, then calls these.
 """
@@ -215,3 +216,33 @@ def grasp_frame(
         normal, offset, targets, query, wfc, fx, fy, band_m, min_sine, max_correction_m
     )
     return rot, position
+
+
+@jit
+def nearest_point_grasp(
+    normal: np.ndarray,
+    offset: float,
+    targets: np.ndarray,
+    centroid: np.ndarray,
+    elbow: np.ndarray,
+    hand: np.ndarray,
+    wfc: np.ndarray,
+    extension_factor: float,
+    min_in_plane: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's eq. 7 verbatim: (rotation (3, 3), position (3,)); the position is the
+    target point nearest ``elbow + extension_factor (hand − elbow)`` projected on the plane
+    (no reach guarantee, no conditioning)."""
+    origin = wfc[:3, 3].copy()
+    rot = grasp_axes(normal, elbow, hand, origin, centroid, min_in_plane)
+    query = _project(elbow + extension_factor * (hand - elbow), normal, offset)
+    best = 0
+    best_d = math.inf
+    for i in range(targets.shape[0]):
+        dx = targets[i, 0] - query[0]
+        dy = targets[i, 1] - query[1]
+        dz = targets[i, 2] - query[2]
+        d = dx * dx + dy * dy + dz * dz
+        if d < best_d:
+            best, best_d = i, d
+    return rot, targets[best].copy()

@@ -5,7 +5,9 @@
   ``scipy.ndimage.label``, same tie-break);
 * :func:`grow_board` – the board from the plane inliers: largest component, trimmed
   refit, LO-RANSAC re-selection rounds;
-* :func:`planar_extent` – the board's largest in-plane extent.
+* :func:`planar_extent` – the board's largest in-plane extent;
+* :func:`select_board` – the board among several plane candidates (RANSAC, grow, remove,
+  again), each scored for board-likeness against the AoI and the hand (issue 18).
 
 No input checks: the public functions of :mod:`perception.segment` check theirs (and
 :func:`~perception.segment.segment_board` trusts its AoI cloud), then call these.
@@ -13,7 +15,7 @@ No input checks: the public functions of :mod:`perception.segment` check theirs 
 :func:`grow_board` calls :func:`~perception._ransac_kernels.plane_inliers` and
 :func:`~perception._ransac_kernels.trimmed_fit` from the RANSAC stage. numba's disk cache
 only notices changes to *this* file: after editing ``_ransac_kernels.py``, the cached
-``grow_board`` still runs the old RANSAC kernels until this file changes or
+``grow_board`` (and :func:`select_board`, which calls ``ransac_fit`` too) still runs the old RANSAC kernels until this file changes or
 ``perception/__pycache__`` is cleared (``test_grow_board_matches_its_steps`` in
 ``tests/perception/test_kernels.py`` compares it with its steps, so a stale cache whose
 results differ fails there).
@@ -26,7 +28,7 @@ import math
 import numpy as np
 
 from perception._jit import jit
-from perception._ransac_kernels import plane_inliers, trimmed_fit
+from perception._ransac_kernels import plane_inliers, principal, ransac_fit, trimmed_fit
 
 
 @jit
@@ -38,15 +40,31 @@ def _root(parent: np.ndarray, label: int) -> int:
 
 
 @jit
+def _raster_ordered(rows: np.ndarray, cols: np.ndarray, keep: np.ndarray, w: int) -> bool:
+    """True when the kept pixels come in strictly increasing raster order (an AoI cloud's
+    points do: the crop scans its window row by row)."""
+    last = -1
+    for i in range(rows.shape[0]):
+        if keep[i]:
+            key = rows[i] * w + cols[i]
+            if key <= last:
+                return False
+            last = key
+    return True
+
+
+@jit
 def largest_component(rows: np.ndarray, cols: np.ndarray, keep: np.ndarray) -> np.ndarray:
     """(N,) mask of the kept points in the largest 8-connected component of their pixels.
 
-    One raster scan of the kept pixels' bounding box with provisional labels and
-    union–find (the decision tree of Wu, Otoo & Suzuki 2009: a pixel whose upper
-    neighbour is set takes its label without a union, since its other scanned neighbours
-    already touch that one). A component's root is its first label, so of equal
-    components the one starting first in raster order wins (as with
-    ``scipy.ndimage.label`` + ``argmax`` of the sizes, which the tests compare against).
+    One raster scan with provisional labels and union–find (the decision tree of Wu, Otoo
+    & Suzuki 2009: a pixel whose upper neighbour is set takes its label without a union,
+    since its other scanned neighbours already touch that one). When the kept pixels come
+    in raster order (an AoI cloud's do) the scan visits only them, looking their scanned
+    neighbours up in a grid of the bounding box; otherwise it scans the whole box. A
+    component's root is its first label, so of equal components the one starting first in
+    raster order wins (as with ``scipy.ndimage.label`` + ``argmax`` of the sizes, which the
+    tests compare against).
     """
     n = rows.shape[0]
     out = np.zeros(n, np.bool_)
@@ -68,37 +86,50 @@ def largest_component(rows: np.ndarray, cols: np.ndarray, keep: np.ndarray) -> n
     for i in range(n):
         if keep[i]:
             grid[(rows[i] - r_lo) * w + cols[i] - c_lo] = -2
+    # the kept pixels in raster order: as given (an AoI cloud's), else by a scan of the box
+    order_r = np.empty(n_kept, np.int64)
+    order_c = np.empty(n_kept, np.int64)
+    k = 0
+    if _raster_ordered(rows, cols, keep, w):
+        for i in range(n):
+            if keep[i]:
+                order_r[k], order_c[k] = rows[i] - r_lo, cols[i] - c_lo
+                k += 1
+    else:
+        for r in range(h):
+            for c in range(w):
+                if grid[r * w + c] != -1:
+                    order_r[k], order_c[k] = r, c
+                    k += 1
     parent = np.empty(n_kept, np.int32)
     labels = 0
-    for r in range(h):
-        for c in range(w):
-            p = r * w + c
-            if grid[p] == -1:
-                continue
-            up = grid[p - w] if r > 0 else -1
-            if up >= 0:
-                grid[p] = up
-                continue
-            left = grid[p - 1] if c > 0 else -1
-            if left < 0 and r > 0 and c > 0:
-                left = grid[p - w - 1]  # up-left; it touches left, so either one will do
-            right = grid[p - w + 1] if r > 0 and c + 1 < w else -1  # up-right
-            if left >= 0 and right >= 0:
-                a = _root(parent, left)
-                b = _root(parent, right)
-                if a < b:
-                    parent[b] = a
-                elif b < a:
-                    parent[a] = b
-                grid[p] = left
-            elif left >= 0:
-                grid[p] = left
-            elif right >= 0:
-                grid[p] = right
-            else:
-                parent[labels] = labels
-                grid[p] = labels
-                labels += 1
+    for k in range(n_kept):
+        r, c = order_r[k], order_c[k]
+        p = r * w + c
+        up = grid[p - w] if r > 0 else -1
+        if up >= 0:
+            grid[p] = up
+            continue
+        left = grid[p - 1] if c > 0 else -1
+        if left < 0 and r > 0 and c > 0:
+            left = grid[p - w - 1]  # up-left; it touches left, so either one will do
+        right = grid[p - w + 1] if r > 0 and c + 1 < w else -1  # up-right
+        if left >= 0 and right >= 0:
+            a = _root(parent, left)
+            b = _root(parent, right)
+            if a < b:
+                parent[b] = a
+            elif b < a:
+                parent[a] = b
+            grid[p] = left
+        elif left >= 0:
+            grid[p] = left
+        elif right >= 0:
+            grid[p] = right
+        else:
+            parent[labels] = labels
+            grid[p] = labels
+            labels += 1
     for label in range(labels):  # parents precede children: one pass flattens
         parent[label] = parent[parent[label]]
     size = np.zeros(labels, np.int64)
@@ -116,6 +147,67 @@ def largest_component(rows: np.ndarray, cols: np.ndarray, keep: np.ndarray) -> n
 
 
 @jit
+def core_component(
+    rows: np.ndarray, cols: np.ndarray, keep: np.ndarray, min_neighbours: int
+) -> np.ndarray:
+    """(N,) mask: the largest 8-connected component of the kept pixels' *core* (kept pixels
+    with at least ``min_neighbours`` kept 8-neighbours), grown back by one pixel into the
+    kept ones 8-adjacent to it. ``min_neighbours`` 0 is :func:`largest_component`.
+
+    Where a curved surface (a palm's rim, a wrist) crosses the plane's slab it leaves a
+    band of inliers one or two pixels wide that joins it to the board in the image; such
+    a band has no core (a pixel of a 2-wide band has at most 5 kept neighbours), so the
+    board's core component stops there, and the one-pixel growth puts back the board's
+    own edge pixels (5 kept neighbours on a straight edge) without crossing the bridge.
+    """
+    if min_neighbours <= 0:
+        return largest_component(rows, cols, keep)
+    n = rows.shape[0]
+    r_lo = c_lo = 1 << 62
+    r_hi = c_hi = -1
+    for i in range(n):
+        if keep[i]:
+            r_lo = min(r_lo, rows[i])
+            r_hi = max(r_hi, rows[i])
+            c_lo = min(c_lo, cols[i])
+            c_hi = max(c_hi, cols[i])
+    if r_hi < 0:
+        return np.zeros(n, np.bool_)
+    h = r_hi - r_lo + 3  # one pixel of padding on every side
+    w = c_hi - c_lo + 3
+    grid = np.zeros(h * w, np.int8)
+    for i in range(n):
+        if keep[i]:
+            grid[(rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1] = 1
+    core = np.zeros(n, np.bool_)
+    for i in range(n):
+        if keep[i]:
+            p = (rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1
+            count = grid[p - w - 1] + grid[p - w] + grid[p - w + 1] + grid[p - 1]
+            count += grid[p + 1] + grid[p + w - 1] + grid[p + w] + grid[p + w + 1]
+            core[i] = count >= min_neighbours
+    comp = largest_component(rows, cols, core)
+    for i in range(n):  # the component's pixels as 2 on the grid
+        if comp[i]:
+            grid[(rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1] = 2
+    out = comp.copy()
+    for i in range(n):
+        if keep[i] and not comp[i]:
+            p = (rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1
+            out[i] = (
+                grid[p - w - 1] == 2
+                or grid[p - w] == 2
+                or grid[p - w + 1] == 2
+                or grid[p - 1] == 2
+                or grid[p + 1] == 2
+                or grid[p + w - 1] == 2
+                or grid[p + w] == 2
+                or grid[p + w + 1] == 2
+            )
+    return out
+
+
+@jit
 def grow_board(
     points: np.ndarray,
     rows: np.ndarray,
@@ -124,13 +216,15 @@ def grow_board(
     threshold: float,
     min_points: int,
     rounds: int,
+    core: int = 0,
 ) -> tuple[np.ndarray, int, np.ndarray, float, np.ndarray]:
-    """The board from the plane ``inliers``: their largest 8-connected component, its
-    trimmed refit, then up to ``rounds`` of LO-RANSAC re-selection (the slab of the refit
-    plane, its largest component) while the board grows. Returns (board (N,), count,
-    normal, offset, in-plane axes (3, 2)); when the first component has fewer than
-    ``min_points`` points only the mask and count are meaningful."""
-    board = largest_component(rows, cols, inliers)
+    """The board from the plane ``inliers``: their largest 8-connected component (of their
+    core, :func:`core_component`, with ``core`` > 0), its trimmed refit, then up to
+    ``rounds`` of LO-RANSAC re-selection (the slab of the refit plane, its largest
+    component) while the board grows. Returns (board (N,), count, normal, offset,
+    in-plane axes (3, 2)); when the first component has fewer than ``min_points`` points
+    only the mask and count are meaningful."""
+    board = core_component(rows, cols, inliers, core)
     n_board = 0
     for i in range(board.shape[0]):
         n_board += board[i]
@@ -141,7 +235,7 @@ def grow_board(
         again, n_again = plane_inliers(points, normal, offset, threshold)
         if n_again <= n_board:  # its largest component cannot be larger
             break
-        grown = largest_component(rows, cols, again)
+        grown = core_component(rows, cols, again, core)
         n_grown = 0
         for i in range(grown.shape[0]):
             n_grown += grown[i]
@@ -166,3 +260,345 @@ def planar_extent(points: np.ndarray, axes: np.ndarray) -> float:
             hi = max(hi, v)
         best = max(best, hi - lo)
     return best
+
+
+# Candidate verdicts of select_board (column 0 of its ``info`` rows)
+VERDICT_BOARD = 0  # near the hand, inside the AoI, large enough: a board
+VERDICT_SMALL = 1  # near the hand, inside the AoI, too small (TARGET_TOO_SMALL)
+VERDICT_SPANS = 2  # cut by opposite AoI faces, or by three: larger than the AoI
+VERDICT_AWAY = 3  # its plane misses the hand: nobody holds it (a bench, a wall)
+VERDICT_BEHIND = 4  # another board candidate hides part of it: a surface behind the board
+# select_board's result codes
+SELECT_BOARD = 0
+SELECT_NO_PLANE = 1
+SELECT_TOO_SMALL = 2
+SELECT_NOT_A_BOARD = 3
+INFO_COLUMNS = 8  # verdict, points, hand distance, reach, extent, faces cut, spans, hidden px
+
+
+@jit
+def _board_features(
+    points: np.ndarray,
+    mask: np.ndarray,
+    normal: np.ndarray,
+    offset: float,
+    in_plane: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    hand: np.ndarray,
+    forearm: np.ndarray,
+    face_tol: float,
+    min_chord: float,
+) -> tuple[float, float, float, int, bool, float]:
+    """(hand distance, reach, extent, faces touched, spans, bulge) of a candidate's points.
+
+    * hand distance: ``|normal · hand + offset|``, how far the plane passes from the hand;
+    * reach: how far the points reach beyond the hand along the forearm direction in the
+      plane (in-plane distance from the hand when the forearm is along the normal);
+    * extent: largest in-plane extent along the principal axes;
+    * faces cut: how many of the 6 AoI faces the points cut along a chord of at least
+      ``min_chord`` (the spread, along the line where the plane meets the face, of the
+      points within ``face_tol`` of it: a corner poking out cuts a short one); spans: two
+      opposite faces cut (a plane within ~5.8 cm of the AoI's centre always does; a
+      board, which starts at the hand, does not) or three (a wall or a bench top seen
+      around the board and hand that hide part of it; a large tilted board's corners can
+      touch three faces, but along short chords);
+    * bulge: mean residual of the points within 4 cm of the hand minus the mean residual
+      of the others (signed along the normal), over the plane: a curved palm's cap sits on
+      one side of the slab.
+    """
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    hand_dist = abs(nx * hand[0] + ny * hand[1] + nz * hand[2] + offset)
+    k = forearm[0] * nx + forearm[1] * ny + forearm[2] * nz
+    zx, zy, zz = forearm[0] - k * nx, forearm[1] - k * ny, forearm[2] - k * nz
+    zn = math.sqrt(zx * zx + zy * zy + zz * zz)
+    along = zn >= 0.1
+    if along:
+        zx, zy, zz = zx / zn, zy / zn, zz / zn
+    reach = -math.inf
+    # per face (lo x, lo y, lo z, hi x, hi y, hi z): the chord the plane cuts on it, as the
+    # spread of the points near the face along the face-plane intersection line
+    tang = np.empty((3, 3))
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = 1.0
+        t0, t1, t2 = ny * e[2] - nz * e[1], nz * e[0] - nx * e[2], nx * e[1] - ny * e[0]
+        tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        if tn < 1e-6:  # the plane is parallel to the face: any in-plane direction
+            t0, t1, t2, tn = in_plane[0, 0], in_plane[1, 0], in_plane[2, 0], 1.0
+        tang[j, 0], tang[j, 1], tang[j, 2] = t0 / tn, t1 / tn, t2 / tn
+    c_lo = np.full(6, math.inf)
+    c_hi = np.full(6, -math.inf)
+    e_lo = np.full(2, math.inf)
+    e_hi = np.full(2, -math.inf)
+    for i in range(points.shape[0]):
+        if not mask[i]:
+            continue
+        dx, dy, dz = points[i, 0] - hand[0], points[i, 1] - hand[1], points[i, 2] - hand[2]
+        if along:
+            r = dx * zx + dy * zy + dz * zz
+        else:
+            h = dx * nx + dy * ny + dz * nz
+            r = math.sqrt(max(dx * dx + dy * dy + dz * dz - h * h, 0.0))
+        reach = max(reach, r)
+        for j in range(3):
+            near_lo = points[i, j] <= lo[j] + face_tol
+            near_hi = points[i, j] >= hi[j] - face_tol
+            if near_lo or near_hi:
+                v = points[i, 0] * tang[j, 0] + points[i, 1] * tang[j, 1]
+                v += points[i, 2] * tang[j, 2]
+                f = j if near_lo else j + 3
+                c_lo[f] = min(c_lo[f], v)
+                c_hi[f] = max(c_hi[f], v)
+        for j in range(2):
+            v = points[i, 0] * in_plane[0, j] + points[i, 1] * in_plane[1, j]
+            v += points[i, 2] * in_plane[2, j]
+            e_lo[j] = min(e_lo[j], v)
+            e_hi[j] = max(e_hi[j], v)
+    faces = 0
+    cut = np.zeros(6, np.bool_)
+    for f in range(6):
+        cut[f] = c_hi[f] - c_lo[f] >= min_chord
+        faces += cut[f]
+    spans = faces >= 3 or (cut[0] and cut[3]) or (cut[1] and cut[4]) or (cut[2] and cut[5])
+    extent = max(e_hi[0] - e_lo[0], e_hi[1] - e_lo[1])
+    return hand_dist, reach, extent, faces, spans, 0.0
+
+
+@jit
+def _mark_behind(
+    points: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    label: np.ndarray,
+    info: np.ndarray,
+    made: int,
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    origin: np.ndarray,
+    behind_depth: float,
+    behind_pixels: int,
+) -> None:
+    """Set ``VERDICT_BEHIND`` on the board candidates another board candidate hides: a
+    point of candidate A whose 4-neighbour pixel belongs to board candidate B, nearer
+    ``origin`` and at least ``behind_depth`` off A's plane (``normals``, ``offsets``) on the
+    camera's side is hidden by B (measured off the plane, not along the ray, so a finger
+    resting on the board seen at a slant does not count); ``behind_pixels`` such points
+    make A a surface behind B. Column 7 of ``info`` gets A's largest hidden count."""
+    n = points.shape[0]
+    r_lo = c_lo = 1 << 62
+    r_hi = c_hi = -1
+    for i in range(n):
+        r_lo = min(r_lo, rows[i])
+        r_hi = max(r_hi, rows[i])
+        c_lo = min(c_lo, cols[i])
+        c_hi = max(c_hi, cols[i])
+    h = r_hi - r_lo + 3
+    w = c_hi - c_lo + 3
+    grid = np.full(h * w, -1, np.int64)
+    dist = np.empty(n)
+    for i in range(n):
+        if label[i] >= 0 and info[label[i], 0] == VERDICT_BOARD:
+            grid[(rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1] = i
+        dx, dy, dz = points[i, 0] - origin[0], points[i, 1] - origin[1], points[i, 2] - origin[2]
+        dist[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    hidden = np.zeros((made, made), np.int64)
+    for i in range(n):
+        a = label[i]
+        if a < 0 or info[a, 0] != VERDICT_BOARD:
+            continue
+        p = (rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1
+        for q in (p - w, p - 1, p + 1, p + w):
+            j = grid[q]
+            if j < 0 or label[j] == a or dist[j] >= dist[i]:
+                continue
+            nrm = normals[a]
+            gap = nrm[0] * points[j, 0] + nrm[1] * points[j, 1] + nrm[2] * points[j, 2]
+            if abs(gap + offsets[a]) >= behind_depth:
+                hidden[a, label[j]] += 1
+                break
+    for a in range(made):
+        worst = 0
+        for b in range(made):
+            worst = max(worst, hidden[a, b])
+        info[a, 7] = worst
+        if info[a, 0] == VERDICT_BOARD and worst >= behind_pixels:
+            info[a, 0] = VERDICT_BEHIND
+
+
+@jit
+def select_board(
+    points: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    draws: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    hand: np.ndarray,
+    forearm: np.ndarray,
+    threshold: float,
+    confidence: float,
+    batch: int,
+    score_points: int,
+    min_plane_inliers: int,
+    min_target_points: int,
+    min_extent: float,
+    refine_rounds: int,
+    local_optimisation: bool,
+    selection: bool,
+    max_hand_distance: float,
+    face_tol: float,
+    min_chord: float,
+    core: int,
+    hand_exclusion: float,
+    origin: np.ndarray,
+    behind_depth: float,
+    behind_pixels: int,
+) -> tuple[int, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
+    """The board among up to ``draws.shape[0]`` plane candidates of the AoI ``points``.
+
+    Round k: RANSAC (``ransac_fit``) on the points no earlier candidate took, with the
+    pre-drawn triplets ``draws[k] % n_left``; its inliers grown into a candidate
+    (:func:`grow_board` with ``refine_rounds``, or with ``local_optimisation`` False the
+    largest component of the plain RANSAC inliers and RANSAC's own least-squares plane;
+    components of the inliers' core, :func:`core_component`, with ``core`` > 0);
+    the candidate's points are removed and the next round runs on the rest. Each
+    candidate gets a verdict (``VERDICT_*``): larger than the AoI (cut by opposite faces
+    of the box ``lo``–``hi``, or by three, along chords of ``min_chord`` or more, within
+    ``face_tol``: :func:`_board_features`), away from the hand
+    (its plane misses ``hand`` by more than ``max_hand_distance``), too small
+    (``min_target_points``, ``min_extent``) or a board. Of the boards, the one reaching
+    furthest beyond the hand along the in-plane ``forearm`` direction is chosen (the board
+    sticks out of the pinch toward the robot; the palm and fingers do not).
+
+    Then a board candidate is *behind* (``VERDICT_BEHIND``) when another board candidate
+    hides it: ``behind_pixels`` of its pixels have an image neighbour of that one nearer
+    the camera at ``origin`` and at least ``behind_depth`` off its plane (:func:`_mark_behind`; a wall or a
+    bench top behind the board is seen around the board's silhouette, the held board is
+    in front of everything but the fingers on it).
+
+    Points within ``hand_exclusion`` of the hand point take part in no candidate (the
+    palm lies around the hand point; the board starts beyond the pinch).
+
+    With ``selection`` False only the first candidate is made, from all the points, and
+    returned as it is (the paper: the largest plane in the AoI is the board).
+
+    Returns (code ``SELECT_*``, mask (N,) of the chosen candidate, normal, offset, in-plane
+    axes (3, 2), info (rounds, ``INFO_COLUMNS``) per candidate made, NaN rows unused).
+    """
+    n = points.shape[0]
+    rounds = draws.shape[0] if selection else 1
+    info = np.full((rounds, INFO_COLUMNS), np.nan)
+    left = np.ones(n, np.bool_)
+    if selection and hand_exclusion > 0.0:
+        r2 = hand_exclusion * hand_exclusion
+        for i in range(n):
+            dx, dy, dz = points[i, 0] - hand[0], points[i, 1] - hand[1], points[i, 2] - hand[2]
+            left[i] = dx * dx + dy * dy + dz * dz > r2
+    idx = np.empty(n, np.int64)
+    label = np.full(n, -1, np.int64)  # the candidate each point went to
+    normals = np.zeros((rounds, 3))
+    offsets = np.zeros(rounds)
+    axes_all = np.zeros((rounds, 3, 2))
+    reaches = np.zeros(rounds)
+    made = 0
+    for k in range(rounds):
+        m = 0
+        for i in range(n):
+            if left[i]:
+                idx[m] = i
+                m += 1
+        if m < max(min_plane_inliers, 3):
+            break
+        pts = np.empty((m, 3))
+        r_k = np.empty(m, np.int64)
+        c_k = np.empty(m, np.int64)
+        for j in range(m):
+            i = idx[j]
+            pts[j, 0], pts[j, 1], pts[j, 2] = points[i, 0], points[i, 1], points[i, 2]
+            r_k[j], c_k[j] = rows[i], cols[i]
+        trip = draws[k] % m
+        stride = max(1, -(-m // score_points))
+        found, normal, offset, inliers, n_in = ransac_fit(
+            pts, trip, stride, threshold, confidence, batch
+        )
+        if not found or n_in < min_plane_inliers:
+            break
+        if local_optimisation:
+            cand, n_cand, normal, offset, axes = grow_board(
+                pts, r_k, c_k, inliers, threshold, min_plane_inliers, refine_rounds, core
+            )
+        else:
+            cand = largest_component(r_k, c_k, inliers)
+            n_cand = 0
+            for j in range(m):
+                n_cand += cand[j]
+            axes = np.zeros((3, 2))
+            if n_cand >= 3:
+                _, vecs = principal(pts, cand, True)
+                axes = vecs[:, 1:].copy()
+        if n_cand < max(min_plane_inliers, 3):
+            break
+        hand_dist, reach, extent, faces, spans, _ = _board_features(
+            pts, cand, normal, offset, axes, lo, hi, hand, forearm, face_tol, min_chord
+        )
+        if spans:
+            verdict = VERDICT_SPANS
+        elif hand_dist > max_hand_distance:
+            verdict = VERDICT_AWAY
+        elif n_cand < min_target_points or extent < min_extent:
+            verdict = VERDICT_SMALL
+        else:
+            verdict = VERDICT_BOARD
+        info[k, 0], info[k, 1], info[k, 2], info[k, 3] = verdict, n_cand, hand_dist, reach
+        info[k, 4], info[k, 5], info[k, 6], info[k, 7] = extent, faces, spans, 0.0
+        normals[k], offsets[k], axes_all[k], reaches[k] = normal, offset, axes, reach
+        for j in range(m):
+            if cand[j]:
+                left[idx[j]] = False
+                label[idx[j]] = k
+        made += 1
+    if made == 0:
+        return SELECT_NO_PLANE, np.zeros(n, np.bool_), np.zeros(3), 0.0, np.zeros((3, 2)), info
+    if selection and made > 1:
+        _mark_behind(
+            points,
+            rows,
+            cols,
+            label,
+            info,
+            made,
+            normals,
+            offsets,
+            origin,
+            behind_depth,
+            behind_pixels,
+        )
+    best = -1
+    best_rank = -1  # 0 rejected, 1 too small, 2 board; ties: larger reach (boards) or size
+    best_key = -math.inf
+    for k in range(made):
+        verdict = info[k, 0]
+        if not selection:
+            rank, key = 2, 0.0
+        elif verdict == VERDICT_BOARD:
+            rank, key = 2, reaches[k]
+        elif verdict == VERDICT_SMALL:
+            rank, key = 1, info[k, 1]
+        else:
+            rank, key = 0, info[k, 1]
+        if rank > best_rank or (rank == best_rank and key > best_key):
+            best, best_rank, best_key = k, rank, key
+    best_mask = np.zeros(n, np.bool_)
+    for i in range(n):
+        best_mask[i] = label[i] == best
+    if best_rank == 2:
+        best_code = SELECT_BOARD
+    elif best_rank == 1:
+        best_code = SELECT_TOO_SMALL
+    else:
+        best_code = SELECT_NOT_A_BOARD
+    best_normal = normals[best].copy()
+    best_offset = offsets[best]
+    best_axes = axes_all[best].copy()
+    return best_code, best_mask, best_normal, best_offset, best_axes, info

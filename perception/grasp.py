@@ -32,15 +32,17 @@ import numpy as np
 
 from perception import _grasp_kernels
 from perception.errors import PerceptionError
-from perception.types import CameraIntrinsics, GraspFrame, Plane, points_view, vector_view
+from perception.types import Box, CameraIntrinsics, GraspFrame, Plane, points_view, vector_view
 
 __all__ = [
+    "clamp_grasp",
     "grasp_axes",
     "grasp_frame",
     "grasp_frame_unchecked",
     "grasp_point",
     "grasp_query_point",
     "half_pixel_m",
+    "nearest_point_grasp_unchecked",
     "slide_onto_plane",
 ]
 
@@ -259,3 +261,50 @@ def grasp_frame_unchecked(
         _MAX_EDGE_CORRECTION_M,
     )
     return GraspFrame(position=position, rotation=rotation)
+
+
+def nearest_point_grasp_unchecked(
+    plane: Plane,
+    target_points: np.ndarray,
+    centroid: np.ndarray,
+    elbow: np.ndarray,
+    hand: np.ndarray,
+    world_from_camera: np.ndarray,
+    extension_factor: float,
+) -> GraspFrame:
+    """The paper's eq. 7 verbatim (``PerceptionConfig.grasp_rule = "nearest_point"``): the
+    axes of :func:`grasp_axes`, the position the target point (M ≥ 1, 3) nearest the
+    extended point ``elbow + extension_factor · (hand − elbow)`` projected onto ``plane``.
+
+    No reach guarantee (with a short forearm or a long board the query ends inside the
+    board and an interior point comes back) and no conditioning (the nearest sample, with
+    its depth noise). Inputs unchecked, as :func:`grasp_frame_unchecked`.
+    """
+    rotation, position = _grasp_kernels.nearest_point_grasp(
+        plane.normal,
+        plane.offset,
+        target_points,
+        centroid,
+        elbow,
+        hand,
+        world_from_camera,
+        extension_factor,
+        _MIN_IN_PLANE,
+    )
+    return GraspFrame(position=position, rotation=rotation)
+
+
+def clamp_grasp(grasp: GraspFrame, box: Box) -> GraspFrame:
+    """``grasp`` with its position clamped into ``box`` (the AoI).
+
+    The far-edge rule moves the edge point half a pixel footprint outward and slides points
+    along their rays onto the plane, so a board edge on (or cut by) an AoI face can give a
+    point up to a few millimetres outside the box; nothing the camera saw of the board lies
+    there. Returns ``grasp`` itself when its position is inside.
+    """
+    lo = box.center - box.half_size
+    hi = box.center + box.half_size
+    p = grasp.position
+    if bool(np.all(p >= lo)) and bool(np.all(p <= hi)):
+        return grasp
+    return GraspFrame(position=np.minimum(np.maximum(p, lo), hi), rotation=grasp.rotation)

@@ -7,10 +7,13 @@ One :meth:`Perceiver.update` per depth frame:
    (published for every later status: the planner must avoid the arm whatever the cue);
 3. AoI box; the "mine!" cue → ``HAND_NOT_OFFERED``;
 4. ROI crop/deprojection → ``AOI_OUT_OF_VIEW`` / ``EMPTY_AOI``;
-5. RANSAC plane → ``NO_PLANE``; largest connected component of the inliers →
-   ``NO_PLANE`` (no coherent surface) or ``TARGET_TOO_SMALL``; least-squares refit on
-   the component, optional plane filter;
-6. grasp frame → ``OK``.
+5. plane candidates (RANSAC, the largest connected component of the inliers, trimmed
+   refit and re-selection; again on the points left) and the board among them
+   (:func:`perception.segment.segment_board`) → ``NO_PLANE`` (no coherent surface),
+   ``NOT_A_BOARD`` (planes, but each larger than the AoI or away from the hand) or
+   ``TARGET_TOO_SMALL``; optional plane filter;
+6. grasp frame (the far-edge rule or eq. 7 verbatim, ``grasp_rule``), its point kept
+   inside the AoI → ``OK``.
 
 Bad data never raises; only malformed inputs (shapes, dtypes, types) do.
 """
@@ -27,7 +30,7 @@ from perception.aoi import aoi_box, check_self_mask, crop_aoi_unchecked
 from perception.checks import Range, check_ranges
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
-from perception.grasp import grasp_frame_unchecked
+from perception.grasp import clamp_grasp, grasp_frame_unchecked, nearest_point_grasp_unchecked
 from perception.ransac import centroid_unchecked, fit_plane_trimmed
 from perception.segment import BoardSegment, Segmenter, planar_extent, segment_board
 from perception.skeleton import (
@@ -49,7 +52,10 @@ from perception.types import (
     as_vector,
 )
 
-__all__ = ["Perceiver", "PerceptionConfig"]
+__all__ = ["GRASP_RULES", "Perceiver", "PerceptionConfig"]
+
+GRASP_RULES = ("far_edge", "nearest_point")
+"""Accepted values of :attr:`PerceptionConfig.grasp_rule`."""
 
 
 _POSITIVE = Range(0, lo_open=True)
@@ -80,6 +86,16 @@ _RANGES: dict[str, Range] = {
     "ransac_batch_size": Range(1, integer=True),
     "ransac_score_points": Range(3, integer=True),
     "ransac_refine_rounds": Range(0, integer=True),
+    "board_candidates": Range(1, 8, integer=True),
+    "board_core_neighbours": Range(0, 8, integer=True),
+    "board_behind_depth_m": _POSITIVE,
+    "board_behind_pixels": Range(1, integer=True),
+    "board_max_hand_distance_m": _POSITIVE,
+    "board_face_tolerance_m": _NON_NEGATIVE,
+    "board_min_cut_m": _POSITIVE,
+    "board_hand_exclusion_m": _NON_NEGATIVE,
+    "board_max_hand_distance_hands": _NON_NEGATIVE,
+    "board_hand_exclusion_hands": _NON_NEGATIVE,
     "min_plane_inliers": Range(3, integer=True),
     "min_target_points": Range(3, integer=True),
     "skeleton_max_burst_frames": Range(0, integer=True),
@@ -110,9 +126,68 @@ class PerceptionConfig:
     ransac_confidence: float = 0.99
     ransac_batch_size: int = 32
     ransac_score_points: int = 512
+    """Hypotheses are scored on an evenly strided subset of at most this many points."""
     ransac_refine_rounds: int = 3
     """Rounds of re-selecting the inliers with the refined plane (0 turns it off)."""
-    """Hypotheses are scored on an evenly strided subset of at most this many points."""
+    ransac_local_optimisation: bool = True
+    """True (ours): the plane is refit on the inliers' largest connected component by
+    MAD-trimmed least squares and the inliers re-selected with it (``ransac_refine_rounds``,
+    as in LO-RANSAC). False: plain RANSAC as the paper uses it (§4.2): the hypothesis with
+    most inliers, one least-squares refit of its inliers, no re-selection; the board is the
+    largest connected component of those inliers."""
+    board_selection: bool = True
+    """True (ours): up to ``board_candidates`` planes are segmented, each from the points the
+    earlier ones left, and the board chosen among them: not cut by opposite AoI faces (or three),
+    its plane within ``board_max_hand_distance_m`` of the hand, the one reaching
+    furthest beyond the hand toward the robot; none such is ``NOT_A_BOARD``. False: the
+    paper's heuristic (§4.2), the largest plane in the AoI is the board."""
+    board_candidates: int = 3
+    """Most plane candidates segmented per frame with ``board_selection`` (1-8)."""
+    board_max_hand_distance_m: float = 0.04
+    """A board is held: its plane passes within this of the hand point [m] (a bench top or a
+    wall further away is nobody's board)."""
+    board_face_tolerance_m: float = 0.008
+    """Points within this of an AoI face lie on it [m]."""
+    board_min_cut_m: float = 0.03
+    """A candidate cuts an AoI face when its points on the face spread this far along the
+    line where its plane meets the face [m]; cutting opposite faces, or three, makes it
+    larger than the AoI (a bench top, a wall), not a board."""
+    board_hand_exclusion_m: float = 0.04
+    """With ``board_selection``, AoI points within this of the hand point join no plane
+    candidate: the palm lies around the hand point, the board starts beyond the pinch
+    (the simulated hand's pinch is 3.9 cm from its hand point) [m]; 0 turns it off."""
+    hand_scaled_tolerances: bool = True
+    """True (ours): the hand tolerances of the board choice grow with the person's hand,
+    whose length is estimated from the tracked elbow→hand segment
+    (:func:`perception.skeleton.hand_length`: Drillis & Contini's forearm 0.146 H and hand
+    0.108 H, Winter 2009, Fig. 4.1): the plane-to-hand tolerance is the larger of
+    ``board_max_hand_distance_m`` and ``board_max_hand_distance_hands`` hand lengths, the hand
+    exclusion the larger of ``board_hand_exclusion_m`` and ``board_hand_exclusion_hands`` hand
+    lengths. False: the fixed metre values alone."""
+    board_max_hand_distance_hands: float = 0.4
+    """With ``hand_scaled_tolerances``, a board's plane may pass this many hand lengths from
+    the hand point. An adult pinches a board in the thumb–index web, at the palm's radial
+    edge: half the hand breadth (hand breadth ≈ 0.45 hand length, ANSUR II means, Gordon et al.
+    2014) plus a finger's thickness (≈ 0.05 hand length) from the palm centre, 0.27 hand
+    lengths (4.4 cm for a 1.50 m person, 5.8 cm at 1.95 m); 0.4 leaves ~2.5–3 cm for the
+    tracker's error on the hand point."""
+    board_hand_exclusion_hands: float = 0.25
+    """With ``hand_scaled_tolerances``, AoI points within this many hand lengths of the hand
+    point join no plane candidate: the palm's half breadth (0.225 hand lengths, ANSUR II
+    means) about its centre, so a larger palm's flat faces do not become candidates; the
+    board's near edge, in the web beyond the knuckles, is further (about 0.4 hand lengths)."""
+    board_behind_depth_m: float = 0.025
+    """A pixel of one board candidate next to a pixel of another that is nearer the camera
+    and this far off the first one's plane is hidden by it [m] (a finger resting on a
+    board, 9 mm thick, is nearer than this to it; a wall behind the board is further)."""
+    board_behind_pixels: int = 8
+    """A board candidate that this many of its pixels show hidden by another is a surface
+    behind it (a wall, a bench top), not the board."""
+    board_core_neighbours: int = 6
+    """With ``board_selection``, a candidate is the connected component of the inliers with
+    at least this many inlier 8-neighbours (its core), grown back by one pixel: the thin
+    band where a palm's rim or a wrist crosses the board's slab does not join them
+    (0-8; 0: plain components)."""
     min_plane_inliers: int = 30
     """Fewer plane inliers (or a largest connected component smaller than this) is NO_PLANE."""
     min_target_points: int = 50
@@ -124,6 +199,12 @@ class PerceptionConfig:
     """The grasp query reaches at least this far beyond the board along grasp z [m]."""
     grasp_edge_band_m: float = 0.003
     """Edge points within this of the nearest one are averaged into the grasp point [m]."""
+    grasp_rule: str = "far_edge"
+    """``"far_edge"`` (ours): the query point reaches beyond the board's far edge and the edge
+    point is conditioned (slid onto the plane, edge band mean, half a pixel outward; see
+    ``perception/README.md``). ``"nearest_point"``: the paper's eq. 7 verbatim, the target
+    point nearest the extended point ``elbow + extension_factor (hand − elbow)`` projected
+    on the plane. Either way the grasp point is kept inside the AoI."""
     skeleton_filter: bool = True
     max_joint_jump_m: float = 0.15
     """Per-update joint displacement above which a skeleton is an outlier [m]."""
@@ -149,9 +230,19 @@ class PerceptionConfig:
         check_ranges(self, _RANGES, PerceptionError)
         if not self.depth_max_m > self.depth_min_m:
             raise PerceptionError(f"depth_max_m must be > depth_min_m; got {self.depth_max_m!r}")
-        for name in ("hand_sphere", "skeleton_filter", "plane_filter"):
+        for name in (
+            "hand_sphere",
+            "skeleton_filter",
+            "plane_filter",
+            "ransac_local_optimisation",
+            "board_selection",
+            "hand_scaled_tolerances",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise PerceptionError(f"{name} must be a bool; got {getattr(self, name)!r}")
+        if self.grasp_rule not in GRASP_RULES:
+            accepted = ", ".join(repr(r) for r in GRASP_RULES)
+            raise PerceptionError(f"grasp_rule must be one of {accepted}; got {self.grasp_rule!r}")
 
 
 class Perceiver:
@@ -294,11 +385,21 @@ class Perceiver:
 
         # 3. plane and board: the paper's heuristic, or the segmenter the user swapped in
         if self.segmenter is None:
-            seg: np.ndarray | BoardSegment | None = segment_board(cloud, cfg, self.rng, lap)
+            seg: np.ndarray | BoardSegment | None = segment_board(
+                cloud,
+                cfg,
+                self.rng,
+                lap,
+                box=box,
+                elbow=elbow,
+                hand=hand,
+                camera_origin=frame.world_from_camera[:3, 3].copy(),
+            )
         else:
             seg = self.segmenter(cloud, cfg, self.rng)
+        stage = "segment" if self.segmenter is None else "custom_segment"
         if seg is None:
-            lap("segment" if self.segmenter is None else "custom_segment")
+            lap(stage)
             return done(Status.NO_PLANE, **common)
         mask = seg.mask if isinstance(seg, BoardSegment) else np.asarray(seg)
         if mask.shape != (cloud.points.shape[0],) or mask.dtype != np.bool_:
@@ -308,7 +409,7 @@ class Perceiver:
             )
         target = cloud.points[mask]
         if target.shape[0] < cfg.min_plane_inliers:
-            lap("segment" if self.segmenter is None else "custom_segment")
+            lap(stage)
             return done(Status.NO_PLANE, **common)
         if isinstance(seg, BoardSegment):
             normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
@@ -316,26 +417,34 @@ class Perceiver:
             normal, offset, in_plane = fit_plane_trimmed(target)
         common["target_points"] = target
         extent = planar_extent(target, in_plane)
-        lap("segment" if self.segmenter is None else "custom_segment")
+        lap(stage)
         measured = Plane(normal=normal, offset=offset, inlier_count=target.shape[0])
+        if isinstance(seg, BoardSegment) and seg.status is Status.NOT_A_BOARD:
+            return done(Status.NOT_A_BOARD, plane=measured, **common)
         if target.shape[0] < cfg.min_target_points or extent < cfg.min_target_extent_m:
             return done(Status.TARGET_TOO_SMALL, plane=measured, **common)
         centroid = centroid_unchecked(target)
         plane = self._plane_filter.update(measured, centroid) if cfg.plane_filter else measured
         common["plane"] = plane
 
-        # 4. grasp
-        grasp = grasp_frame_unchecked(
-            plane,
-            target,
-            centroid,
-            elbow,
-            hand,
-            frame.world_from_camera,
-            frame.intrinsics,
-            cfg.extension_factor,
-            cfg.grasp_reach_margin_m,
-            cfg.grasp_edge_band_m,
-        )
+        # 4. grasp (eq. 7 verbatim or the far-edge rule), kept inside the AoI
+        if cfg.grasp_rule == "nearest_point":
+            grasp = nearest_point_grasp_unchecked(
+                plane, target, centroid, elbow, hand, frame.world_from_camera, cfg.extension_factor
+            )
+        else:
+            grasp = grasp_frame_unchecked(
+                plane,
+                target,
+                centroid,
+                elbow,
+                hand,
+                frame.world_from_camera,
+                frame.intrinsics,
+                cfg.extension_factor,
+                cfg.grasp_reach_margin_m,
+                cfg.grasp_edge_band_m,
+            )
+        grasp = clamp_grasp(grasp, box)
         lap("grasp")
         return done(Status.OK, grasp=grasp, **common)

@@ -11,6 +11,7 @@ in the slab is separated by non-inlier pixels.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -19,14 +20,21 @@ import numpy as np
 
 from perception import _segment_kernels
 from perception.errors import PerceptionError
-from perception.ransac import fit_plane_ransac_unchecked
-from perception.types import index_view, points_view
+from perception.skeleton import hand_length
+from perception.types import Box, Status, index_view, points_view
 
 if TYPE_CHECKING:
     from perception.aoi import AoiCloud
     from perception.perceiver import PerceptionConfig
 
-__all__ = ["BoardSegment", "Segmenter", "largest_component", "planar_extent", "segment_board"]
+__all__ = [
+    "BoardSegment",
+    "Segmenter",
+    "hand_tolerances",
+    "largest_component",
+    "planar_extent",
+    "segment_board",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,12 +45,20 @@ class BoardSegment:
         mask: (N,) bool over ``cloud.points``.
         normal, offset: the board plane ``normal · p + offset = 0`` (unit normal).
         in_plane: (3, 2) the plane's principal in-plane axes.
+        status: ``OK``, or ``NOT_A_BOARD`` when no candidate is a board (the mask is then
+            the largest rejected one, published as the result's target points).
+        candidates: (k, 8) per plane candidate :func:`segment_board` made (NaN rows: not
+            made): verdict (``perception._segment_kernels.VERDICT_*``), points, hand
+            distance [m], reach beyond the hand [m], extent [m], AoI faces touched, spans
+            (0/1), reserved.
     """
 
     mask: np.ndarray
     normal: np.ndarray
     offset: float
     in_plane: np.ndarray
+    status: Status = Status.OK
+    candidates: np.ndarray | None = None
 
 
 Segmenter = Callable[
@@ -94,42 +110,113 @@ def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
     return _segment_kernels.planar_extent(points, axes)
 
 
+def hand_tolerances(
+    config: PerceptionConfig, elbow: np.ndarray | None, hand: np.ndarray | None
+) -> tuple[float, float]:
+    """(plane-to-hand tolerance, hand exclusion radius) [m] of the board choice for a person
+    tracked at ``elbow`` and ``hand`` (3,) [m]: ``config.board_max_hand_distance_m`` and
+    ``config.board_hand_exclusion_m``, or with ``config.hand_scaled_tolerances`` the larger
+    of each and its multiple of the person's hand length
+    (:func:`perception.skeleton.hand_length`)."""
+    dist, excl = config.board_max_hand_distance_m, config.board_hand_exclusion_m
+    if config.hand_scaled_tolerances and elbow is not None and hand is not None:
+        hl = hand_length(elbow, hand)
+        dist = max(dist, config.board_max_hand_distance_hands * hl)
+        excl = max(excl, config.board_hand_exclusion_hands * hl)
+    return dist, excl
+
+
 def segment_board(
     cloud: AoiCloud,
     config: PerceptionConfig,
     rng: np.random.Generator,
     lap: Callable[[str], None] | None = None,
+    *,
+    box: Box | None = None,
+    elbow: np.ndarray | None = None,
+    hand: np.ndarray | None = None,
+    camera_origin: np.ndarray | None = None,
 ) -> BoardSegment | None:
-    """The paper's segmentation (§4.2) as the default :data:`Segmenter`.
+    """The default :data:`Segmenter`: the paper's plane (§4.2), made to pick the board.
 
     RANSAC plane on the AoI points, the largest image-connected component of its inliers,
-    a trimmed least-squares refit, then local optimisation as in LO-RANSAC: a hypothesis
+    a trimmed least-squares refit, then local optimisation as in LO-RANSAC (a hypothesis
     from three noisy points is tilted enough to leave the far part of a 10 cm board outside
-    the slab, so the inliers are re-selected with the refined plane while the board grows.
+    the slab, so the inliers are re-selected with the refined plane while the board grows);
+    ``config.ransac_local_optimisation`` False skips the refit and re-selection (plain
+    RANSAC: the component of the best hypothesis' inliers, RANSAC's least-squares plane).
+
+    With ``config.board_selection`` and the AoI ``box``, ``elbow`` and ``hand`` given (the
+    Perceiver passes them), up to ``config.board_candidates`` such planes are made, each
+    from the points the earlier ones did not take, and the board is chosen among them
+    (:func:`perception._segment_kernels.select_board`): a candidate cut by opposite faces
+    of the AoI, or by three, along chords of ``config.board_min_cut_m`` or more, is larger than the AoI (a bench top, a wall, a torso); one
+    whose plane passes further than ``config.board_max_hand_distance_m`` from the hand is
+    held by nobody (with ``config.hand_scaled_tolerances`` both hand tolerances grow with
+    the person's hand: :func:`hand_tolerances`); of the rest, the board is the one reaching furthest beyond the hand
+    toward the robot (the palm and fingers end at the pinch). When every candidate is
+    rejected the segment comes back with ``status`` ``NOT_A_BOARD``. A board candidate that
+    another one hides (``config.board_behind_pixels`` of its pixels next to that one's,
+    ``config.board_behind_depth_m`` nearer the camera at ``camera_origin``) is a surface
+    behind the board (a wall, a bench top) and is rejected too.
     ``lap(stage)`` (if given) is called after the "ransac" and "segment" stages.
     """
-    fit = fit_plane_ransac_unchecked(
-        cloud.points,
-        config.ransac_threshold_m,
-        config.ransac_max_iterations,
-        config.ransac_confidence,
-        rng,
-        config.ransac_batch_size,
-        config.ransac_score_points,
-    )
-    if lap is not None:
-        lap("ransac")
-    if fit is None or np.count_nonzero(fit.inliers) < config.min_plane_inliers:
+    selection = config.board_selection and box is not None and elbow is not None
+    selection = selection and hand is not None and camera_origin is not None
+    rounds = config.board_candidates if selection else 1
+    n = cloud.points.shape[0]
+    if n < 3:
         return None
-    board, n_board, normal, offset, in_plane = _segment_kernels.grow_board(
+    # All rounds' triplets up front (a frame uses the same amount of the stream whatever
+    # the data); round k takes them modulo the number of points left.
+    draws = rng.integers(0, 1 << 31, size=(rounds, 3, config.ransac_max_iterations))
+    if box is not None and elbow is not None and hand is not None and camera_origin is not None:
+        lo, hi = box.center - box.half_size, box.center + box.half_size
+        forearm = np.asarray(hand, np.float64) - np.asarray(elbow, np.float64)
+        forearm = forearm / math.sqrt(float(forearm @ forearm))
+        hand_v = np.asarray(hand, np.float64)
+        origin = np.ascontiguousarray(camera_origin, np.float64)
+    else:
+        lo = hi = hand_v = forearm = origin = np.zeros(3)
+    max_hand_distance, hand_exclusion = hand_tolerances(config, elbow, hand)
+    code, mask, normal, offset, in_plane, info = _segment_kernels.select_board(
         cloud.points,
         cloud.rows,
         cloud.cols,
-        fit.inliers,
+        draws,
+        lo,
+        hi,
+        hand_v,
+        forearm,
         config.ransac_threshold_m,
+        config.ransac_confidence,
+        config.ransac_batch_size,
+        config.ransac_score_points,
         config.min_plane_inliers,
+        config.min_target_points,
+        config.min_target_extent_m,
         config.ransac_refine_rounds,
+        config.ransac_local_optimisation,
+        selection,
+        max_hand_distance,
+        config.board_face_tolerance_m,
+        config.board_min_cut_m,
+        config.board_core_neighbours if selection else 0,
+        hand_exclusion,
+        origin,
+        config.board_behind_depth_m,
+        config.board_behind_pixels,
     )
-    if n_board < config.min_plane_inliers:
+    if lap is not None:
+        lap("ransac")
+    if code == _segment_kernels.SELECT_NO_PLANE:
         return None
-    return BoardSegment(mask=board, normal=normal, offset=float(offset), in_plane=in_plane)
+    status = Status.NOT_A_BOARD if code == _segment_kernels.SELECT_NOT_A_BOARD else Status.OK
+    return BoardSegment(
+        mask=mask,
+        normal=normal,
+        offset=float(offset),
+        in_plane=in_plane,
+        status=status,
+        candidates=info,
+    )

@@ -9,6 +9,9 @@
   board edge *away* from the hand, so the sphere does not block it.
 * :func:`hand_offered` – §4.1 cue ("grab this" vs "mine!"), made exact:
   ``||hand − r|| < ||elbow − r||`` for the robot reference point ``r``.
+* :func:`hand_length` – departure: the person's hand length estimated from the tracked
+  elbow→hand segment by anthropometric proportions, so that the hand tolerances of the
+  board choice scale with the person (an adult hand is 16–22 cm long).
 * :class:`SkeletonFilter` – §5 lists skeleton noise ("a 4 cm forearm in the human's head")
   as the main failure and filtering as not done; here it is done: per-joint jump gating
   with hold-over, re-acquisition of a persistent jump, dropout hold-over and EMA smoothing.
@@ -26,10 +29,47 @@ from perception.types import Capsule, Skeleton, Sphere
 __all__ = [
     "SkeletonFilter",
     "forearm_capsule",
+    "hand_length",
     "hand_offered",
     "hand_sphere",
     "is_degenerate",
 ]
+
+#: Segment lengths as fractions of stature H, Drillis & Contini (1966) as tabulated in
+#: Winter, *Biomechanics and Motor Control of Human Movement* (4th ed., 2009), Fig. 4.1:
+#: forearm (elbow to wrist) 0.146 H, hand (wrist crease to the tip of the middle finger)
+#: 0.108 H.
+FOREARM_PER_STATURE = 0.146
+HAND_PER_STATURE = 0.108
+#: Where a skeleton tracker's hand point lies beyond the wrist, as a fraction of hand length:
+#: the palm centre (Kinect v2's ``HandRight``/``HandLeft`` joint; the palm is about 0.55-0.6
+#: of the hand's length, Buryanov & Kotiuk 2010, "Proportions of hand segments", Int. J.
+#: Morphol. 28(3), so its centre is about 0.3 hand lengths beyond the wrist).
+PALM_CENTRE_PER_HAND = 0.3
+#: Hand length per metre of tracked elbow→hand segment: 0.108 / (0.146 + 0.3 × 0.108) = 0.605.
+HAND_PER_TRACKED_FOREARM = HAND_PER_STATURE / (
+    FOREARM_PER_STATURE + PALM_CENTRE_PER_HAND * HAND_PER_STATURE
+)
+
+
+def hand_length(
+    elbow: np.ndarray,
+    hand: np.ndarray,
+    ratio: float = HAND_PER_TRACKED_FOREARM,
+    bounds_m: tuple[float, float] = (0.15, 0.23),
+) -> float:
+    """The person's hand length [m] from the tracked ``elbow`` and ``hand`` points (3,) [m].
+
+    ``ratio`` × |hand − elbow| (default :data:`HAND_PER_TRACKED_FOREARM`: the tracked
+    segment is the forearm plus the wrist-to-palm-centre part of the hand), clipped to
+    ``bounds_m`` (default 0.108 × stature 1.40–2.10 m: the adult range; a tracker's error
+    in one frame does not make a child's or a giant's hand). NaN points give the lower bound.
+    """
+    v = np.asarray(hand, float) - np.asarray(elbow, float)
+    length = math.sqrt(float(v @ v)) * ratio
+    if not math.isfinite(length):
+        return float(bounds_m[0])
+    return float(min(max(length, bounds_m[0]), bounds_m[1]))
 
 
 def forearm_capsule(elbow: np.ndarray, hand: np.ndarray, radius_m: float) -> Capsule:

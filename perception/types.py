@@ -95,6 +95,7 @@ class Status(enum.Enum):
     EMPTY_AOI = "empty_aoi"  # no valid depth return inside the AoI
     NO_PLANE = "no_plane"  # no coherent plane among the AoI points
     TARGET_TOO_SMALL = "target_too_small"  # plane found but too small to be the board
+    NOT_A_BOARD = "not_a_board"  # planes found, none a board: larger than the AoI or not held
 
 
 @dataclass(frozen=True)

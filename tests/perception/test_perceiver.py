@@ -107,7 +107,10 @@ def test_skeleton_degenerate_and_nan() -> None:
 
 
 def test_too_small_board() -> None:
-    r = _run(make_scene(2, board_size_m=(0.02, 0.02), hand=False))
+    # make_scene's board starts 1.5 cm from the hand point, inside the hand exclusion (its
+    # fixed and its hand-scaled radius both turned off)
+    cfg = dataclasses.replace(CFG, board_hand_exclusion_m=0.0, board_hand_exclusion_hands=0.0)
+    r = _run(make_scene(2, board_size_m=(0.02, 0.02), hand=False), cfg)
     assert r.status is Status.TARGET_TOO_SMALL and r.grasp is None
     assert r.plane is not None
 

@@ -1,0 +1,140 @@
+"""Bench tops, walls and planes filling the AoI are not boards (issue 18).
+
+A hand held 5-15 cm above a bench top, and a wall 3-10 cm behind the hand and board, must give
+the board (or a status), never the bench or the wall; a plane filling the AoI with no board is
+``NOT_A_BOARD`` (>= 90 %: 280 of 300 measured; the rest get a grasp, inside the AoI); no grasp
+ever lies outside the AoI.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from synth import INTRINSICS, angle_deg, look_at, make_hand_scene
+
+from perception import DepthFrame, Perceiver, PerceptionConfig, Skeleton, Status
+
+CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), plane_filter=False)
+
+
+def _check_board_or_not(sc, r) -> None:
+    """An OK result is the board (never the bench or wall); a miss is a status."""
+    assert r.ok or r.grasp is None
+    if r.ok:
+        assert angle_deg(r.plane.normal, sc.board.normal) < 3.0  # the board's plane, not the other
+        g = r.grasp.position
+        assert float(np.linalg.norm(g - sc.true_grasp_point_in(r.aoi))) < 0.01
+        assert np.all(np.abs(g - r.aoi.center) <= r.aoi.half_size + 1e-12)
+
+
+@pytest.mark.parametrize("below", [0.05, 0.08, 0.11, 0.15])
+def test_hand_above_the_bench_gives_the_board(below: float) -> None:
+    oks = 0
+    for seed in range(400, 420):
+        sc = make_hand_scene(seed, bench_below_m=below)
+        r = Perceiver(CFG).update(sc.frame, sc.skeleton)
+        _check_board_or_not(sc, r)
+        oks += r.ok
+    assert oks >= 17
+
+
+@pytest.mark.parametrize("behind", [0.03, 0.06, 0.1])
+def test_wall_behind_gives_the_board(behind: float) -> None:
+    oks = 0
+    for seed in range(500, 520):
+        sc = make_hand_scene(seed, wall_behind_m=behind)
+        r = Perceiver(CFG).update(sc.frame, sc.skeleton)
+        _check_board_or_not(sc, r)
+        oks += r.ok
+    assert oks >= 17
+
+
+def test_the_paper_takes_the_bench() -> None:
+    """With the selection off (the largest plane is the board) the bench wins often: the
+    frames above are not easy ones."""
+    paper = dataclasses.replace(CFG, board_selection=False)
+    wrong = 0
+    for seed in range(400, 420):
+        sc = make_hand_scene(seed, bench_below_m=0.08)
+        r = Perceiver(paper).update(sc.frame, sc.skeleton)
+        wrong += (not r.ok) or angle_deg(r.plane.normal, sc.board.normal) > 3.0
+    assert wrong >= 5, wrong
+
+
+def _plane_frame(rng: np.random.Generator):
+    """A plane through the AoI's central region (within 5 cm of its centre: it cuts opposite
+    faces), random normal, seen from 0.6-2 m, Kinect-like noise; no board, no hand."""
+    elbow = np.array([rng.uniform(-0.2, 0.2), 0.8, 1.0])
+    u = np.array([rng.uniform(-0.3, 0.3), -1.0, rng.uniform(-0.3, 0.3)])
+    u /= np.linalg.norm(u)
+    hand = elbow + rng.uniform(0.25, 0.3) * u
+    center = hand + 0.07 * u
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    point = center + rng.uniform(-0.05, 0.05) * n
+    view = rng.normal(size=3)
+    view /= np.linalg.norm(view)
+    if abs(view @ n) < 0.5:  # not within 30° of edge-on
+        view = view + np.sign(view @ n or 1.0) * n
+        view /= np.linalg.norm(view)
+    eye = center + rng.uniform(0.6, 2.0) * view
+    wfc = look_at(eye, center + rng.normal(0, 0.03, 3))
+    cols, rows = np.meshgrid(np.arange(INTRINSICS.width), np.arange(INTRINSICS.height))
+    rays = (
+        np.stack(
+            [
+                (cols - INTRINSICS.cx) / INTRINSICS.fx,
+                (rows - INTRINSICS.cy) / INTRINSICS.fy,
+                0 * cols + 1.0,
+            ],
+            -1,
+        )
+        @ wfc[:3, :3].T
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((point - eye) @ n) / (rays @ n)
+    t = np.where(t > 0, t, 0.0)
+    depth = t + rng.normal(0.0, 1.0, t.shape) * 0.0015 * t * t
+    depth[t == 0] = 0.0
+    frame = DepthFrame(depth.astype(np.float32), INTRINSICS, wfc, 0.0)
+    return frame, Skeleton(elbow=elbow, hand=hand, stamp_s=0.0)
+
+
+def test_fuzz_planes_filling_the_aoi_are_not_boards() -> None:
+    rng = np.random.default_rng(18)
+    counts: dict[Status, int] = {}
+    for i in range(300):
+        frame, skel = _plane_frame(rng)
+        r = Perceiver(CFG, rng=np.random.default_rng(i)).update(frame, skel)
+        counts[r.status] = counts.get(r.status, 0) + 1
+        if r.grasp is not None:  # never outside the AoI
+            assert np.all(np.abs(r.grasp.position - r.aoi.center) <= r.aoi.half_size + 1e-12)
+    print(f"\n{ {s.name: k for s, k in counts.items()} }")
+    # measured: 280 NOT_A_BOARD, 20 OK of 300 (the OK ones' grasps inside the AoI); 287 and 13
+    # with the fixed 4 cm hand tolerances (hand_scaled_tolerances=False)
+    assert counts.get(Status.NOT_A_BOARD, 0) >= 270, counts
+
+
+def test_paper_switches_are_validated_and_change_the_result() -> None:
+    with pytest.raises(ValueError, match=r"grasp_rule must be one of 'far_edge', 'nearest_point'"):
+        dataclasses.replace(CFG, grasp_rule="nearest")
+    for name in ("ransac_local_optimisation", "board_selection"):
+        with pytest.raises(ValueError, match=f"{name} must be a bool"):
+            dataclasses.replace(CFG, **{name: 1})
+    with pytest.raises(ValueError, match=r"board_candidates must be an integer in \[1, 8\]"):
+        dataclasses.replace(CFG, board_candidates=0)
+    sc = make_hand_scene(7, board_size_m=(0.12, 0.08), camera_distance_m=1.2)
+    ours = Perceiver(CFG).update(sc.frame, sc.skeleton)
+    nearest = Perceiver(dataclasses.replace(CFG, grasp_rule="nearest_point")).update(
+        sc.frame, sc.skeleton
+    )
+    assert ours.ok and nearest.ok
+    # eq. 7 verbatim returns one of the target points, unconditioned
+    assert np.any(np.all(nearest.target_points == nearest.grasp.position, axis=1))
+    assert not np.array_equal(ours.grasp.position, nearest.grasp.position)
+    plain = Perceiver(dataclasses.replace(CFG, ransac_local_optimisation=False)).update(
+        sc.frame, sc.skeleton
+    )
+    assert plain.ok and not np.array_equal(plain.plane.normal, ours.plane.normal)
