@@ -22,13 +22,20 @@ from jarvis_mj.scene import SceneNames
 from perception.checks import Range, check_ranges, check_vector
 
 __all__ = [
+    "MIN_FORWARD_FRAC",
     "HumanBehaviour",
     "HumanPhase",
     "HumanScript",
     "board_world_rotation",
+    "offer_problem",
     "place_board_in_hand",
     "solve_arm_ik",
 ]
+
+
+#: A person-relative offer puts the hand at least this far [fraction of arm length] in front of
+#: the shoulder (a hand at the side of the body is not an offer).
+MIN_FORWARD_FRAC = 0.2
 
 
 class HumanPhase(Enum):
@@ -46,6 +53,40 @@ class HumanBehaviour:
     ``offer_hand_pos`` is the hand (palm centre) when offering, in world. The board is
     horizontal and points from the person toward the robot, then rolled about that direction
     by ``board_roll_rad`` and pitched (far edge up for positive values) by ``board_pitch_rad``.
+
+    Person-relative offers (used when ``offer_reach_frac`` is set; ``offer_hand_pos`` is then
+    ignored), in fractions of the person's arm length ``L`` (shoulder to palm centre, arm
+    straight) and the person's own axes (facing direction, up, toward the body midline):
+
+    * ``offer_reach_frac``: shoulder-to-hand distance / ``L``. Givers hold objects out with the
+      arm well extended, toward the receiver (Basili et al. 2009, "Investigating human-human
+      approach and hand-over"; Cakmak et al. 2011 found receivers prefer extended-arm
+      handovers); the people scenario draws 0.80-0.95.
+    * ``offer_height_frac``: (hand height - shoulder height) / ``L``; negative is below the
+      shoulder. Handovers happen below the shoulder, between waist and chest height of the
+      giver (Hansen et al. 2017, "Human-human handover tasks and how distance and object mass
+      matter", Percept. Mot. Skills 124(1)); the people scenario draws -0.65 to -0.40.
+    * ``offer_lateral_frac``: sideways offset toward the body midline / ``L`` (the hand comes
+      in front of the body, not straight ahead of the shoulder; Basili et al. 2009).
+
+    The hand is then ``L * sqrt(r^2 - h^2 - l^2)`` in front of the shoulder, so every offer is
+    within reach by construction; combinations leaving less than ``MIN_FORWARD_FRAC`` are
+    rejected.
+
+    Reach timing: ``reach_peak_speed_m_s`` (when set) is the peak hand speed of the reach; the
+    reach duration follows from it and the reach's path (overriding ``reach_duration_s``).
+    The reach is minimum-jerk, the bell-shaped speed profile of human point-to-point reaching
+    (Flash & Hogan 1985) that handover reaches follow (Huber et al. 2008, "Human-robot
+    interaction in hand-over tasks"); self-paced giver reaches last about 1 s with peak hand
+    speeds of roughly 0.5-1.2 m/s (Basili et al. 2009; Koene et al. 2014 found receivers care
+    more for timing than place). ``start_delay_s`` is the wait before offering.
+
+    Postural sway (quiet standing): the hand moves with the body's sway, ``sway_amplitude_m``
+    (anterior-posterior, medio-lateral) [m] at ``sway_period_s`` [s] with phases
+    ``sway_phase_rad`` [rad]. Centre-of-pressure sway in quiet standing is a few millimetres
+    RMS at mean frequencies of about 0.2-0.5 Hz, larger front to back than sideways (Prieto et
+    al. 1996, IEEE Trans. Biomed. Eng. 43(9)). The torso itself stays put (the sway is
+    applied at the hand through the arm).
     """
 
     offer_hand_pos: tuple[float, float, float] = (0.66, 0.08, 1.08)
@@ -64,11 +105,35 @@ class HumanBehaviour:
     withdraw_duration_s: float = 0.5
     releases: bool = True
     release_contact_s: float = 0.1
+    offer_reach_frac: float | None = None
+    offer_height_frac: float = -0.5
+    offer_lateral_frac: float = 0.2
+    reach_peak_speed_m_s: float | None = None
+    sway_amplitude_m: tuple[float, float] = (0.0, 0.0)
+    sway_period_s: tuple[float, float] = (3.0, 4.0)
+    sway_phase_rad: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         for name in ("offer_hand_pos", "drift_amplitude_m"):
             value = check_vector(f"human.{name}", getattr(self, name), 3, ConfigError)
             object.__setattr__(self, name, value)
+        for name in ("sway_amplitude_m", "sway_period_s", "sway_phase_rad"):
+            value = check_vector(f"human.{name}", getattr(self, name), 2, ConfigError)
+            object.__setattr__(self, name, value)
+        if not all(0.0 <= a <= 0.03 for a in self.sway_amplitude_m):
+            raise ConfigError(
+                f"human.sway_amplitude_m must be in [0, 0.03] [m]; got {self.sway_amplitude_m}"
+            )
+        if not all(0.5 <= p <= 60.0 for p in self.sway_period_s):
+            raise ConfigError(
+                f"human.sway_period_s must be in [0.5, 60] [s]; got {self.sway_period_s}"
+            )
+        for name, lo, hi in (("offer_reach_frac", 0.3, 1.0), ("reach_peak_speed_m_s", 0.2, 3.0)):
+            v = getattr(self, name)
+            if v is not None and (
+                isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi
+            ):
+                raise ConfigError(f"human.{name} must be a number in [{lo}, {hi}]; got {v!r}")
         check_ranges(
             self,
             {
@@ -83,10 +148,29 @@ class HumanBehaviour:
                 "withdraw_hold_s": Range(0.0, 10.0),
                 "withdraw_duration_s": Range(0.1, 3.0),
                 "release_contact_s": Range(0.0, 2.0),
+                "offer_height_frac": Range(-0.9, 0.5),
+                "offer_lateral_frac": Range(-0.5, 0.6),
             },
             ConfigError,
             "human",
         )
+        if self.offer_reach_frac is not None and self.offer_forward_frac < MIN_FORWARD_FRAC:
+            raise ConfigError(
+                f"human.offer_reach_frac {self.offer_reach_frac} with offer_height_frac "
+                f"{self.offer_height_frac} and offer_lateral_frac {self.offer_lateral_frac} puts "
+                f"the hand {self.offer_forward_frac:.2f} arm lengths in front of the shoulder; "
+                f"at least {MIN_FORWARD_FRAC} is needed (reach^2 >= height^2 + lateral^2 + "
+                f"{MIN_FORWARD_FRAC}^2)"
+            )
+
+    @property
+    def offer_forward_frac(self) -> float:
+        """How far in front of the shoulder a person-relative offer puts the hand [arm
+        lengths]; negative when the fractions cannot be met (NaN without a relative offer)."""
+        if self.offer_reach_frac is None:
+            return math.nan
+        f2 = self.offer_reach_frac**2 - self.offer_height_frac**2 - self.offer_lateral_frac**2
+        return math.sqrt(f2) if f2 >= 0 else -math.sqrt(-f2)
 
 
 def board_world_rotation(toward_robot: np.ndarray, roll: float, pitch: float) -> np.ndarray:
@@ -204,14 +288,24 @@ class HumanScript:
         scratch = mujoco.MjData(self.model)
         b = self.behaviour
         shoulder = self._site_pos(scratch, self.names.shoulder_site)
-        offer = np.array(b.offer_hand_pos)
+        self.arm_length_m = self._arm_length(scratch)
+        self.forward, self.medial = self._person_axes(scratch, shoulder)
+        if b.offer_reach_frac is None:
+            offer = np.array(b.offer_hand_pos)
+        else:
+            offer = shoulder + self.arm_length_m * (
+                b.offer_forward_frac * self.forward
+                + b.offer_height_frac * np.array([0.0, 0.0, 1.0])
+                + b.offer_lateral_frac * self.medial
+            )
+        self.offer_hand_pos = offer
         toward = offer - shoulder
         board_rot = board_world_rotation(toward, b.board_roll_rad, b.board_pitch_rad)
         hand_rot = _hand_rotation_for_board(self.model, self.names, board_rot)
         self.q_offer, self.offer_error_m = solve_arm_ik(
             self.model, scratch, self.names, offer, hand_rot
         )
-        if self.offer_error_m > 0.01:
+        if self.offer_error_m > 0.01 and not b.withhold:  # a withheld board is never offered
             raise ConfigError(
                 f"human.offer_hand_pos {offer.tolist()} is out of the arm's reach "
                 f"(IK error {self.offer_error_m:.3f} m); shoulder is at {shoulder.round(3).tolist()}"
@@ -231,11 +325,26 @@ class HumanScript:
         # Drift: a joint-space offset mapping to drift_amplitude_m of hand motion at the offer.
         self.dq_drift = self._joint_offset(scratch, np.array(b.drift_amplitude_m))
         self.dq_tremor = self._joint_offset(scratch, np.array([0.0, 0.0, 1.0]))
+        # Postural sway: joint offsets for 1 m of hand motion forward and sideways.
+        self.dq_sway = (
+            (self._joint_offset(scratch, self.forward), self._joint_offset(scratch, self.medial))
+            if any(b.sway_amplitude_m)
+            else None
+        )
+        self.reach_duration_s = b.reach_duration_s
+        if b.reach_peak_speed_m_s is not None and not b.withhold:
+            unit = self._unit_peak_speed(scratch, self.q_withhold, self.q_offer)
+            self.reach_duration_s = unit / b.reach_peak_speed_m_s
+            if not 0.2 <= self.reach_duration_s <= 5.0:
+                raise ConfigError(
+                    f"human.reach_peak_speed_m_s {b.reach_peak_speed_m_s} makes this reach last "
+                    f"{self.reach_duration_s:.2f} s; accepted: 0.2-5 s"
+                )
         self.phase = HumanPhase.REACHING
         self._segment_start_s = b.start_delay_s
         self._from = self.q_withhold
         self._to = self.q_withhold if b.withhold else self.q_offer
-        self._duration = b.reach_duration_s
+        self._duration = self.reach_duration_s
         self._withdrawn = False
         self._released = False
         self._retract_after_release = False
@@ -249,6 +358,41 @@ class HumanScript:
     def _site_pos(self, data: mujoco.MjData, site: str) -> np.ndarray:
         mujoco.mj_kinematics(self.model, data)
         return data.site(site).xpos.copy()
+
+    def _arm_qadr(self) -> list[int]:
+        return [self.model.joint(j).qposadr[0] for j in self.names.human_joints]
+
+    def _arm_length(self, data: mujoco.MjData) -> float:
+        """Shoulder to palm centre with the arm straight (all arm joints at 0) [m]."""
+        data.qpos[self._arm_qadr()] = 0.0
+        mujoco.mj_kinematics(self.model, data)
+        n = self.names
+        s, e, h = (data.site(x).xpos for x in (n.shoulder_site, n.elbow_site, n.hand_site))
+        return float(np.linalg.norm(e - s) + np.linalg.norm(h - e))
+
+    def _person_axes(
+        self, data: mujoco.MjData, shoulder: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The person's facing direction and the horizontal direction from the offering
+        shoulder toward the body midline, in world (3,) each."""
+        torso = self.model.body(self.names.human_bodies[0]).id
+        rot = data.xmat[torso].reshape(3, 3)
+        forward = rot[:, 0].copy()
+        side = float(rot[:, 1] @ (shoulder - data.xpos[torso]))
+        medial = -math.copysign(1.0, side) * rot[:, 1]
+        return forward, medial
+
+    def _unit_peak_speed(self, data: mujoco.MjData, q0: np.ndarray, q1: np.ndarray) -> float:
+        """Peak hand speed [m/s] of the minimum-jerk joint-space move q0 -> q1 lasting 1 s."""
+        site = self.model.site(self.names.hand_site).id
+        taus = np.linspace(0.0, 1.0, 201)
+        pts = []
+        for tau in taus:
+            data.qpos[self._arm_qadr()] = q0 + _min_jerk(float(tau)) * (q1 - q0)
+            mujoco.mj_kinematics(self.model, data)
+            pts.append(data.site_xpos[site].copy())
+        steps = np.linalg.norm(np.diff(np.array(pts), axis=0), axis=1)
+        return float(np.max(steps) / (taus[1] - taus[0]))
 
     def _joint_offset(self, data: mujoco.MjData, delta: np.ndarray) -> np.ndarray:
         if not np.any(delta):
@@ -321,6 +465,13 @@ class HumanScript:
     def targets(self, t: float, gripper_to_board_m: float = math.inf) -> np.ndarray:
         """Arm joint targets (7,) [rad] at sim time ``t`` [s]."""
         q = self._script_targets(t, gripper_to_board_m)
+        if self.dq_sway is not None:
+            b = self.behaviour
+            for dq, amp, period, phase in zip(
+                self.dq_sway, b.sway_amplitude_m, b.sway_period_s, b.sway_phase_rad, strict=True
+            ):
+                # Zero at t = 0, so the person starts where the episode placed it.
+                q = q + dq * amp * (math.sin(2 * math.pi * t / period + phase) - math.sin(phase))
         self._last_q = q
         if t >= self._yank_start_s:
             s = _min_jerk((t - self._yank_start_s) / self._yank_duration_s)
@@ -357,10 +508,50 @@ class HumanScript:
         elif self.phase is HumanPhase.WITHDRAWING and done:
             if t - self._segment_start_s >= self._duration + b.withdraw_hold_s:
                 self.phase = HumanPhase.REACHING
-                self._start(t, self.q_offer, b.reach_duration_s, q)
+                self._start(t, self.q_offer, self.reach_duration_s, q)
         if self.phase is HumanPhase.OFFERING and done:
             w = 2 * math.pi / b.drift_period_s
             q = q + self.dq_drift * math.sin(w * (t - self._segment_start_s - self._duration))
             if b.tremor_amplitude_m:
                 q = q + self.dq_tremor * b.tremor_amplitude_m * math.sin(2 * math.pi * 8.0 * t)
         return q
+
+
+def offer_problem(
+    model: mujoco.MjModel, behaviour: HumanBehaviour, names: SceneNames | None = None
+) -> str | None:
+    """Why this person cannot do ``behaviour`` in ``model``, or None when they can.
+
+    ``model`` holds the person, the board and the cell (``jarvis_mj.scene.build_person_check``
+    compiles one without the robot). Unrealisable: the offer is out of the arm's reach, or
+    the reach cannot run at the drawn peak speed (:class:`HumanScript` refuses it), or the arm
+    or the board would be inside something of the cell (the bench) at the chest pose or the
+    offer pose.
+    """
+    names = names or SceneNames()
+    try:
+        script = HumanScript(model, behaviour, names)
+    except ConfigError as exc:
+        return str(exc)
+    data = mujoco.MjData(model)
+    qadr = [model.joint(j).qposadr[0] for j in names.human_joints]
+    body_names = [model.body(i).name for i in range(model.nbody)]
+    ours = np.array(
+        [
+            body_names[model.geom_bodyid[g]].startswith((names.human_prefix, "board/"))
+            for g in range(model.ngeom)
+        ]
+    )
+    poses = [("at the chest", script.initial_q)]
+    if not behaviour.withhold:
+        poses.append(("offering", script.q_offer))
+    for label, q in poses:
+        data.qpos[qadr] = q
+        place_board_in_hand(model, data, names)
+        mujoco.mj_forward(model, data)
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if c.dist < 0 and ours[c.geom1] != ours[c.geom2]:
+                a, b = model.geom(c.geom1).name, model.geom(c.geom2).name
+                return f"{label}, {a} would be inside {b} ({-c.dist * 1e3:.0f} mm)"
+    return None

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import itertools
 import tomllib
 import types
 import typing
@@ -32,8 +33,15 @@ import numpy as np
 
 from jarvis_mj.errors import ConfigError
 from jarvis_mj.faults import FaultConfig
-from jarvis_mj.human import HumanBehaviour
-from jarvis_mj.scene import BoardConfig, CameraConfig, HumanConfig, RobotConfig, SceneConfig
+from jarvis_mj.human import HumanBehaviour, offer_problem
+from jarvis_mj.scene import (
+    BoardConfig,
+    CameraConfig,
+    HumanConfig,
+    RobotConfig,
+    SceneConfig,
+    build_person_check,
+)
 from jarvis_mj.sensors import DepthNoise, SkeletonNoise
 from perception import PerceptionConfig
 from planner import ControllerConfig
@@ -42,10 +50,16 @@ __all__ = [
     "EpisodeSpec",
     "Scenario",
     "builtin_names",
+    "config_from_overrides",
     "controller_config",
     "load_scenario",
     "perception_config",
+    "realisation_problem",
 ]
+
+MAX_DRAWS = 50  # draws tried per episode before a scenario is found unrealisable
+# Fields of a person-relative offer: their ranges are checked together at load (all corners).
+_JOINT_FIELDS = ("human.offer_reach_frac", "human.offer_height_frac", "human.offer_lateral_frac")
 
 _TOP_KEYS = {
     "name",
@@ -148,9 +162,10 @@ class EpisodeSpec:
     perception: dict[str, Any]
     controller: dict[str, Any]
     faults: FaultConfig
+    variant: str = "ours"  # the named configuration applied (jarvis_mj.variants)
 
 
-def _config(cls: type, overrides: dict[str, Any], where: str, **fixed: Any) -> Any:
+def config_from_overrides(cls: type, overrides: dict[str, Any], where: str, **fixed: Any) -> Any:
     """``cls(**overrides, **fixed)``; unknown fields and bad values reported as ConfigError."""
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(overrides) - names)
@@ -173,7 +188,7 @@ def _names_field(exc: Exception, names: set[str]) -> bool:
 
 def perception_config(spec: EpisodeSpec) -> PerceptionConfig:
     """The perception config of an episode: the scenario's overrides, the robot as reference."""
-    return _config(
+    return config_from_overrides(
         PerceptionConfig,
         spec.perception,
         "perception",
@@ -184,7 +199,7 @@ def perception_config(spec: EpisodeSpec) -> PerceptionConfig:
 def controller_config(spec: EpisodeSpec) -> ControllerConfig:
     """The controller config: the scenario's overrides; it runs at the camera rate."""
     overrides = {"control_rate_hz": spec.camera_rate_hz, **spec.controller}
-    return _config(ControllerConfig, overrides, "controller")
+    return config_from_overrides(ControllerConfig, overrides, "controller")
 
 
 @dataclass(frozen=True)
@@ -209,10 +224,34 @@ class Scenario:
             member = load_scenario(self.mix[int(rng.integers(len(self.mix)))])
             spec = member.sample(rng)
             return dataclasses.replace(spec, scenario=f"{self.name}/{member.name}")
-        table = copy.deepcopy(self.table)
-        for path, rule in sorted(table.pop("randomize", {}).items()):
-            _set_path(table, path, _draw(rule, rng, f"randomize.{path}"))
-        return _spec_from_table(self.name, table, self.source)
+        # A draw the person cannot realise is redrawn from the same stream (deterministic for
+        # the seed); a first draw that can be realised is used as it is.
+        problem = ""
+        for _ in range(MAX_DRAWS):
+            table = copy.deepcopy(self.table)
+            for path, rule in sorted(table.pop("randomize", {}).items()):
+                _set_path(table, path, _draw(rule, rng, f"randomize.{path}"))
+            try:
+                spec = _spec_from_table(self.name, table, self.source)
+            except ConfigError as exc:  # a combination of drawn values that is not valid
+                problem = str(exc)
+                continue
+            found = realisation_problem(spec)
+            if found is None:
+                return spec
+            problem = found
+        raise ConfigError(
+            f"{self.source}: no realisable draw in {MAX_DRAWS} tries for this seed; last: {problem}"
+        )
+
+
+def realisation_problem(spec: EpisodeSpec) -> str | None:
+    """Why the sampled person cannot do what ``spec`` asks (None when they can): the offer out
+    of reach, an impossible reach speed, the arm or the board inside the bench
+    (:func:`jarvis_mj.human.offer_problem`, on a robot-less model of the cell)."""
+    model = build_person_check(spec.scene).compile()
+    problem = offer_problem(model, spec.human)
+    return None if problem is None else f"human: {problem}"
 
 
 def _draw(rule: Any, rng: np.random.Generator, where: str) -> Any:
@@ -359,4 +398,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 value = rule["choice"][pick] if isinstance(rule, dict) else rule[pick]
                 _set_path(probe, path, value)
                 _spec_from_table(name, probe, f"{source} (randomize.{path})")
+        joint = [p for p in _JOINT_FIELDS if isinstance(rnd.get(p), list)]
+        corners = itertools.product((0, -1), repeat=len(joint)) if len(joint) > 1 else ()
+        for corner in corners:
+            probe = copy.deepcopy(base)
+            for key, pick in zip(joint, corner, strict=True):
+                _set_path(probe, key, rnd[key][pick])
+            _spec_from_table(name, probe, f"{source} (randomize {', '.join(joint)} together)")
     return scenario
