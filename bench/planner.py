@@ -1,8 +1,12 @@
 """Benchmark: wall time of one HandoffController.step with collision avoidance active.
 
-The perceived forearm and hand are placed next to the arm (the nominal offer), and the
-controller runs the approach and grasp on the planning model kinematically (its command fed
-back as the measured state), restarting from the ready pose every 300 steps.
+The perceived forearm and hand are placed next to the arm (the nominal offer, with the board's
+points as perception gives them: a 100 x 80 mm board sampled every 4 mm), and the controller
+runs the approach and grasp on the planning model kinematically (its command fed back as the
+measured state), restarting from the ready pose every 300 steps. The same run is made with
+the grasp set (``ControllerConfig.grasp_set``) on (the default: ``step_*``) and off
+(``no_grasp_set_step_*``); ``grasp_set_search_*`` is the wall time of one scoring of the set
+(the cycles that score it are inside ``step_*`` too).
 Writes ``bench/results/planner.json``.
 """
 
@@ -27,7 +31,7 @@ import numpy as np  # noqa: E402
 
 from jarvis_mj.scene import SceneConfig, build_planning_model  # noqa: E402
 from perception import Capsule, GraspFrame, PerceptionResult, Skeleton, Sphere, Status  # noqa: E402
-from planner import HandoffController  # noqa: E402
+from planner import ControllerConfig, HandoffController  # noqa: E402
 
 STEPS = 3000
 
@@ -48,8 +52,14 @@ def _offer() -> PerceptionResult:
     x = np.array([0.0, 0.0, 1.0]) - z[2] * z
     x /= np.linalg.norm(x)
     rot = np.column_stack([x, np.cross(z, x), z])
+    y = np.cross(z, x)
+    grid = np.arange(-0.05, 0.0501, 0.004)
+    a, b = (m.ravel() for m in np.meshgrid(grid, grid[np.abs(grid) <= 0.04]))
+    edge = hand + 0.108 * z
+    points = edge + (a[:, None] - 0.05) * z + b[:, None] * y
     return PerceptionResult(
         status=Status.OK,
+        target_points=points,
         forearm=Capsule(elbow, hand, 0.05),
         hand_sphere=Sphere(hand + 0.02 * z, 0.06),
         grasp=GraspFrame(hand + 0.108 * z, rot),
@@ -57,28 +67,43 @@ def _offer() -> PerceptionResult:
     )
 
 
-def main() -> dict[str, object]:
-    controller = HandoffController(build_planning_model(SceneConfig()))
+def _run(config: ControllerConfig) -> tuple[np.ndarray, int, list[float]]:
+    controller = HandoffController(build_planning_model(SceneConfig()), config)
     result, dt = _offer(), controller.config.dt_s
-    times, active = [], 0
+    times, active, searches = [], 0, []
     q = np.r_[controller.ready_q, 0.0]
     for k in range(STEPS + 50):
         if k % 300 == 0:
             controller.reset(controller.ready_q)
             q = np.r_[controller.ready_q, 0.0]
+        chooser = controller.grasp_set
+        before = None if chooser is None else chooser.search_count
         t0 = time.perf_counter()
         cmd = controller.step(q, result, (k % 300) * dt)
         elapsed = time.perf_counter() - t0
+        if chooser is not None and chooser.search_count != before and k >= 50:
+            searches.append(chooser.last_search_ms)
         q = np.r_[cmd.arm_q_target, 0.0]
         if k >= 50:  # warm-up
             times.append(elapsed * 1e3)
             active += cmd.clearance_m < controller.config.collision_detection_distance_m
-    arr = np.array(times)
+    return np.array(times), int(active), searches
+
+
+def main() -> dict[str, object]:
+    off, _, _ = _run(ControllerConfig(grasp_set=False))
+    arr, active, searches = _run(ControllerConfig())
+    s = np.array(searches) if searches else np.zeros(1)
     out: dict[str, object] = {
         "step_median_ms": round(float(np.median(arr)), 4),
         "step_p99_ms": round(float(np.percentile(arr, 99)), 4),
-        "steps": len(times),
-        "steps_with_obstacle_in_detection_range": int(active),
+        "no_grasp_set_step_median_ms": round(float(np.median(off)), 4),
+        "no_grasp_set_step_p99_ms": round(float(np.percentile(off, 99)), 4),
+        "grasp_set_search_median_ms": round(float(np.median(s)), 4),
+        "grasp_set_search_p99_ms": round(float(np.percentile(s, 99)), 4),
+        "grasp_set_searches": len(searches),
+        "steps": len(arr),
+        "steps_with_obstacle_in_detection_range": active,
         "machine": f"{os.cpu_count()} cores, {_cpu_model()}",
         "date": datetime.date.today().isoformat(),
     }
