@@ -7,7 +7,8 @@ Writes bench/results/loop.json. For each mode (``window_*``, ``full_*``): ``over
 ``realtime_factor`` (sim seconds per wall second, one worker), ``workers2_speedup``
 (steady-state episodes per second with 2 workers / with 1, each worker's first episode and
 its start-up left out), and the wall time per camera cycle of each part of the loop
-(``*_ms_per_cycle``). The unprefixed
+(``*_ms_per_cycle``; ``self_filter`` and ``camera_check`` are inside ``perceive`` and
+``sense``). The unprefixed
 keys (``overhead_ratio``, ``realtime_factor``, ``workers2_speedup``,
 ``recording_overhead_ratio``) are the default mode's (window); ``window_speedup_vs_full`` is
 the full mode's episode wall over the window mode's; ``ray2_episodes_per_s`` is 2 Ray workers
@@ -61,7 +62,12 @@ _PARTS = {
     "score_cycle": (Scorer, "on_cycle"),
     "physics_step": (World, "step"),
     "score_step": (Scorer, "on_step"),
+    # Inside the parts above (not added to them again): the robot's self mask (in perceive)
+    # and the camera check from its own arm, with its rays in window sensing (in sense).
+    "self_filter": (Episode, "self_mask"),
+    "camera_check": (Episode, "_check_camera"),
 }
+_NESTED = ("self_filter", "camera_check")
 _PARTS_S = tuple(f"{k}_s" for k in _PARTS)
 
 
@@ -91,7 +97,7 @@ def timed_episode(scenario: str, seed: int, sensing: str) -> tuple[float, float,
         for name, (cls, attr) in _PARTS.items():
             setattr(cls, attr, originals[name])
     parts = {f"{k}_s": v for k, v in totals.items()}
-    parts["other_s"] = wall - sum(totals.values())
+    parts["other_s"] = wall - sum(v for k, v in totals.items() if k not in _NESTED)
     parts["cycles"] = float(max(result.cycles, 1))
     return wall, result.sim_s, parts
 

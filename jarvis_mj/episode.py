@@ -18,6 +18,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from jarvis_mj.camera_check import CameraCheck, CameraMonitor
 from jarvis_mj.errors import ConfigError
 from jarvis_mj.faults import FaultInjector
 from jarvis_mj.human import HumanScript, place_board_in_hand
@@ -30,9 +31,18 @@ from jarvis_mj.scenario import (
 )
 from jarvis_mj.scene import SceneNames, build_physics, build_planning_model
 from jarvis_mj.scoring import EpisodeResult, Scorer
+from jarvis_mj.self_filter import RobotBody, SelfFilter
 from jarvis_mj.sensors import DEFAULT_SENSING, DepthCamera, SkeletonTracker, world_from_optical
+from jarvis_mj.variants import DEFAULT_VARIANT, Variant, apply_variant
 from jarvis_mj.world import World
-from perception import DepthFrame, Perceiver, PerceptionResult, Skeleton, aoi_pixel_window
+from perception import (
+    Box,
+    DepthFrame,
+    Perceiver,
+    PerceptionResult,
+    Skeleton,
+    aoi_pixel_window,
+)
 from planner import Command, HandoffController
 
 __all__ = [
@@ -89,6 +99,8 @@ class Episode:
     scorer: Scorer
     rngs: dict[str, np.random.Generator]
     names: SceneNames = dataclasses.field(default_factory=SceneNames)
+    self_filter: SelfFilter | None = None
+    camera_monitor: CameraMonitor | None = None
 
     def __post_init__(self) -> None:
         m, n = self.model, self.names
@@ -105,6 +117,10 @@ class Episode:
         self.last_frame: DepthFrame | None = None
         self.last_skeleton: Skeleton | None = None
         self.last_window: tuple[int, int, int, int] | None = None  # what window sensing measured
+        self._pending_events: list[str | None] = []
+        self._expected_aoi: tuple[Skeleton | None, Box | None] = (None, None)
+        self.self_filter_ms: list[float] = []  # the self mask's cost, each perceived frame
+        self.last_self_mask: np.ndarray | None = None
 
     @property
     def model(self) -> mujoco.MjModel:
@@ -132,6 +148,9 @@ class Episode:
         self._event(observer, self.faults.before_sense(float(self.data.time), self.human))
         self.world.observe()
         frame, skeleton = self.sense()
+        for text in self._pending_events:
+            self._event(observer, text)
+        self._pending_events.clear()
         result = self.perceive(frame, skeleton)
         command = self.plan(result, observer)
         self.act(command)
@@ -150,18 +169,71 @@ class Episode:
         self.last_skeleton = skeleton
         window = self.sensing_window(skeleton) if self.sensing == "window" else None
         self.last_window = window
-        frame = self.camera.capture(self.data, self.rngs["depth"], window)
-        return self.faults.on_frame(frame, self.last_frame), skeleton
+        captured = self.camera.capture(self.data, self.rngs["depth"], window)
+        frame = self.faults.on_frame(captured, self.last_frame)
+        if frame is not None and frame is not self.last_frame:
+            self._check_camera(frame)
+            if self.camera_monitor is not None:
+                frame = dataclasses.replace(
+                    frame, world_from_camera=self.camera_monitor.corrected(frame.world_from_camera)
+                )
+        return frame, skeleton
+
+    def believed_calibration(self) -> np.ndarray:
+        """(4, 4) the camera pose the robot uses: its calibration (off by a bump, as a fault)
+        corrected by the camera check."""
+        believed = self.faults.calibration(world_from_optical(self.data, self.camera_id))
+        return believed if self.camera_monitor is None else self.camera_monitor.corrected(believed)
+
+    def _check_camera(self, frame: DepthFrame) -> None:
+        """The camera check, when due: the robot's own pixels against its model (a full frame
+        has them; a window sensor casts those rays too)."""
+        mon = self.camera_monitor
+        if mon is None or not mon.due(float(self.data.time)):
+            return
+        depth = frame.depth_m
+        if self.sensing == "full":
+
+            def read(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+                return depth[rows, cols]
+        else:
+
+            def read(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+                return self.camera.measure_pixels(self.data, rows, cols, self.rngs["check"])
+
+        # The AoI (the person's hand, the board, the fingers at it) is left out.
+        seen, exclude = self._expected_aoi
+        if seen is not self.last_skeleton and self.last_skeleton is not None:
+            exclude = self.perceiver.expected_aoi(self.last_skeleton)
+        text = mon.update(
+            float(self.data.time), self.measured_q(), frame.world_from_camera, read, exclude
+        )
+        self._pending_events.append(text)
 
     def sensing_window(self, skeleton: Skeleton) -> tuple[int, int, int, int] | None:
         """The pixel window a window sensor measures: the one perception will crop for this
         skeleton (its AoI, projected with the calibration the robot believes), grown by
         ``WINDOW_MARGIN_PX``; None when perception will crop nothing."""
         box = self.perceiver.expected_aoi(skeleton)
+        self._expected_aoi = (skeleton, box)
         if box is None:
             return None
-        calibration = self.faults.calibration(world_from_optical(self.data, self.camera_id))
-        return aoi_pixel_window(box, self.camera.intrinsics, calibration, WINDOW_MARGIN_PX)
+        return aoi_pixel_window(
+            box, self.camera.intrinsics, self.believed_calibration(), WINDOW_MARGIN_PX
+        )
+
+    def self_mask(self, frame: DepthFrame, skeleton: Skeleton) -> np.ndarray | None:
+        """The robot's own pixels in the window perception will crop (its model at the
+        measured joints, seen with the believed calibration); None when none are there."""
+        if self.self_filter is None:
+            return None
+        seen, box = self._expected_aoi
+        if seen is not skeleton:  # not asked by the window sensor this cycle
+            box = self.perceiver.expected_aoi(skeleton)
+        if box is None:
+            return None
+        window = aoi_pixel_window(box, frame.intrinsics, frame.world_from_camera)
+        return self.self_filter.mask(frame, self.measured_q(), window, box)
 
     def perceive(self, frame: DepthFrame | None, skeleton: Skeleton) -> PerceptionResult | None:
         """Perception of a new frame (a repeated one is not processed again), as it reaches
@@ -170,10 +242,19 @@ class Episode:
         if frame is not None:
             if frame is not self.last_frame:
                 t0 = time.perf_counter()
-                result = self.perceiver.update(frame, skeleton)
-                self.perception_ms.append((time.perf_counter() - t0) * 1e3)
+                mask = self.self_mask(frame, skeleton)
+                t1 = time.perf_counter()
+                result = self.perceiver.update(frame, skeleton, self_mask=mask)
+                self.perception_ms.append((time.perf_counter() - t1) * 1e3)
+                self.self_filter_ms.append((t1 - t0) * 1e3)
+                self.last_self_mask = mask
             self.last_frame = frame
-        return self.faults.on_result(result)
+        result = self.faults.on_result(result)
+        mon = self.camera_monitor
+        if mon is not None and not mon.calibrated:
+            # Hold still rather than act on a camera the robot's own arm contradicts.
+            return None
+        return result
 
     def plan(
         self, result: PerceptionResult | None, observer: EpisodeObserver | None = None
@@ -222,6 +303,7 @@ class Episode:
             wall_s=time.perf_counter() - wall0,
             faults_injected={**self.faults.counts, **self.tracker.faults_injected},
             sensing=self.sensing,
+            camera_estimate=None if self.camera_monitor is None else self.believed_calibration(),
         )
         if observer is not None:
             observer.on_end(self, result)
@@ -229,11 +311,18 @@ class Episode:
         return result
 
 
-def build_episode(scenario: Scenario | str, seed: int, sensing: str = DEFAULT_SENSING) -> Episode:
+def build_episode(
+    scenario: Scenario | str,
+    seed: int,
+    sensing: str = DEFAULT_SENSING,
+    variant: Variant | str = DEFAULT_VARIANT,
+) -> Episode:
     """Sample the scenario with ``seed`` and build the world, sensors, perception and control.
 
     ``sensing`` is how the depth camera measures (``window`` or ``full``, see
-    :class:`jarvis_mj.sensors.DepthCamera`); it is part of the episode and of its record.
+    :class:`jarvis_mj.sensors.DepthCamera`); ``variant`` is the named configuration of the
+    robot (:mod:`jarvis_mj.variants`: its ``[perception]`` and ``[controller]`` overlays). Both
+    are part of the episode and of its record; neither changes the world.
 
     All randomness flows from one generator, ``np.random.default_rng(seed)``, split into
     independent streams (scenario draw, depth noise, tracker noise, RANSAC, faults).
@@ -244,11 +333,15 @@ def build_episode(scenario: Scenario | str, seed: int, sensing: str = DEFAULT_SE
         scenario = load_scenario(scenario)
     root = np.random.default_rng(int(seed))
     r_scenario, r_depth, r_skeleton, r_perception, r_faults = root.spawn(5)
-    spec = scenario.sample(r_scenario)
+    # The camera check's own rays (window sensing): a sixth stream, the others unchanged.
+    (r_check,) = root.spawn(1)
+    spec = apply_variant(scenario.sample(r_scenario), variant)
     model = build_physics(spec.scene).compile()
     data = mujoco.MjData(model)
     names = SceneNames()
     controller = HandoffController(build_planning_model(spec.scene), controller_config(spec))
+    # The robot's knowledge of itself: its own model (a second copy of the planning model).
+    body = RobotBody(build_planning_model(spec.scene))
     human = HumanScript(model, spec.human, names)
     arm_qadr = [model.joint(j).qposadr[0] for j in names.arm_joints]
     data.qpos[arm_qadr] = controller.ready_q
@@ -283,8 +376,10 @@ def build_episode(scenario: Scenario | str, seed: int, sensing: str = DEFAULT_SE
         controller=controller,
         faults=faults,
         scorer=scorer,
-        rngs={"depth": r_depth, "skeleton": r_skeleton},
+        rngs={"depth": r_depth, "skeleton": r_skeleton, "check": r_check},
         names=names,
+        self_filter=SelfFilter(body),
+        camera_monitor=CameraMonitor(CameraCheck(body, camera.intrinsics)),
     )
 
 
@@ -293,7 +388,8 @@ def run_episode(
     seed: int,
     observer: EpisodeObserver | None = None,
     sensing: str = DEFAULT_SENSING,
+    variant: Variant | str = DEFAULT_VARIANT,
 ) -> EpisodeResult:
-    """Build and run one seeded episode: same scenario + seed + sensing => same outcome and
-    metrics."""
-    return build_episode(scenario, seed, sensing).run(observer)
+    """Build and run one seeded episode: same scenario + seed + sensing + variant => same
+    outcome and metrics."""
+    return build_episode(scenario, seed, sensing, variant).run(observer)

@@ -8,6 +8,7 @@ calibration (as :class:`perception.DepthFrame`), and noisy elbow/hand points (as
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from jarvis_mj.body import model_handedness
 from jarvis_mj.errors import ConfigError, RenderError
 from jarvis_mj.scene import SceneNames
 from perception import CameraIntrinsics, DepthFrame, Skeleton
@@ -218,6 +220,63 @@ class DepthCamera:
         dist[(geomid < 0) | (dist >= 0.999 * self.far_m)] = 0.0
         return dist.astype(np.float32).reshape(r1 - r0, c1 - c0)
 
+    def measure_pixels(
+        self,
+        data: mujoco.MjData,
+        rows: np.ndarray,
+        cols: np.ndarray,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        """The z-depth [m] of a sparse set of pixels (``rows``, ``cols`` (N,) int), measured by
+        one ray each (any sensing mode), with the noise when configured (needs ``rng``):
+        Gaussian, quantisation, range and random dropout, but no edge dropout (the pixels are
+        not neighbours). (N,) float32, 0 where there is no return."""
+        r = np.asarray(rows)
+        c = np.asarray(cols)
+        if (
+            r.shape != c.shape
+            or r.ndim != 1
+            or not (np.issubdtype(r.dtype, np.integer) and np.issubdtype(c.dtype, np.integer))
+        ):
+            raise ConfigError(
+                f"rows and cols must be (N,) integer arrays of one shape; got {r.shape} "
+                f"{r.dtype} and {c.shape} {c.dtype}"
+            )
+        if r.size and (
+            r.min() < 0 or r.max() >= self.height or c.min() < 0 or c.max() >= self.width
+        ):
+            raise ConfigError(f"pixels must lie in the {self.height} x {self.width} image")
+        noisy = self.noise is not None and self.noise.enabled
+        if noisy and rng is None:
+            raise ValueError("rng is required when depth noise is enabled")
+        n = int(r.size)
+        if n == 0:
+            return np.zeros(0, dtype=np.float32)
+        pose = world_from_optical(data, self._cam_id)
+        dirs = self._rays_optical[r, c] @ pose[:3, :3].T
+        dist = np.empty(n)
+        geomid = np.empty(n, dtype=np.int32)
+        mujoco.mj_multiRay(
+            self.model,
+            data,
+            pose[:3, 3].copy(),
+            np.ascontiguousarray(dirs).reshape(-1),
+            self._geomgroup,
+            1,
+            -1,
+            geomid,
+            dist,
+            None,
+            n,
+            self.far_m,
+        )
+        dist[(geomid < 0) | (dist >= 0.999 * self.far_m)] = 0.0
+        z = dist.astype(np.float32).reshape(1, n)
+        if noisy:
+            assert self.noise is not None and rng is not None
+            z = dataclasses.replace(self.noise, edge_dropout=0.0).apply(z, rng)
+        return z.reshape(n)
+
     def capture(
         self,
         data: mujoco.MjData,
@@ -320,7 +379,13 @@ class SkeletonNoise:
 
 
 class SkeletonTracker:
-    """Elbow and hand points in world [m] from the human's sites, with tracker errors."""
+    """Elbow and hand points in world [m] from the human's sites, with tracker errors.
+
+    It reports the offering arm, the one that holds the board (OpenNI tracks both arms; a
+    handover system follows the arm that offers): the sites ``human/elbow`` and ``human/hand``,
+    which are on the person's left for a left-hander (:mod:`jarvis_mj.body` mirrors the
+    person), never the other arm (``human/idle_*``). :attr:`arm` says which side it is.
+    """
 
     def __init__(
         self,
@@ -335,6 +400,7 @@ class SkeletonTracker:
         self._elbow = model.site(names.elbow_site).id
         self._hand = model.site(names.hand_site).id
         self._head = model.site(names.head_site).id
+        self.arm = model_handedness(model, names.human_prefix)  # "right" | "left"
         self._history: collections.deque[tuple[np.ndarray, np.ndarray]] = collections.deque(
             maxlen=self.noise.latency_frames + 1
         )

@@ -46,6 +46,7 @@ _RANGES: dict[str, Range] = {
     "withdraw_distance_m": Range(0.01, 1.0),
     "offer_settle_s": Range(0.0, 5.0),
     "offer_settle_m": Range(0.001, 0.5),
+    "grasp_max_offer_speed_m_s": Range(0.01, 5.0),
     "retry_after_s": Range(0.0, 60.0),
     "close_min_s": Range(0.0, 5.0),
     "close_timeout_s": Range(0.0, 10.0, lo_open=True),
@@ -62,6 +63,17 @@ _RANGES: dict[str, Range] = {
     "gripper_open_ctrl": Range(0.0, 255.0),
     "gripper_closed_ctrl": Range(0.0, 255.0),
     "max_retries": Range(0, 100, integer=True),
+    "grasp_set_max_angle_deg": Range(0.0, 60.0),
+    "grasp_set_angles": Range(1, 15, integer=True),
+    "grasp_set_offsets": Range(1, 9, integer=True),
+    "grasp_set_edge_fraction": Range(0.0, 1.0),
+    "grasp_set_pad_half_width_m": Range(0.002, 0.03),
+    "grasp_set_person_margin_m": Range(0.0, 0.1),
+    "grasp_set_reach_tolerance_m": Range(1e-4, 0.05),
+    "grasp_set_switch_margin": Range(0.0, 10.0),
+    "grasp_set_recheck_s": Range(0.0, 10.0),
+    "grasp_set_max_evaluations": Range(0, 200, integer=True),
+    "grasp_set_edge_window_s": Range(0.0, 5.0),
 }
 
 
@@ -92,22 +104,32 @@ class ControllerConfig:
         joint_velocity_limit_rad_s: per-joint speed limit of the six arm joints [rad/s].
         standoff_m: pre-grasp distance along grasp +z from the grasp point [m].
         insertion_depth_m: how far the TCP goes past the board edge, along grasp -z [m].
-        latch_distance_m: inside this TCP-to-grasp-point distance the target is latched [m].
-            0.13 m, just beyond the 0.10 m standoff: the gripper hides the board's far edge
-            from the camera once it is inside the AoI (measured: latching later, on a partly
-            occluded board, moved the grasp point toward the person's hand and stalled the
-            grasp).
+        latch_distance_m: inside this TCP-to-grasp-point distance the target is latched [m]:
+            from then on it no longer takes perception's grasp point (the gripper hides the
+            board's far edge, where that point is found, once it is inside the AoI) but moves
+            with the tracked hand, kept on the board's perceived plane, up to CLOSE (a drifting
+            hand is followed to the end). 0.13 m, just beyond the 0.10 m standoff.
         target_filter_tau_s: low-pass time constant of the perceived grasp [s] (0 = none).
         pregrasp_tolerance_m, pregrasp_tolerance_deg: "reached" for waypoints (pre-grasp,
             hold, ready) [m], [deg].
         grasp_tolerance_m, grasp_tolerance_deg: "reached" for the grasp pose [m], [deg].
         perception_timeout_s: no valid perception this long in APPROACH/GRASP → BACK_OFF [s].
         obstacle_memory_s: the last perceived obstacle is kept this long without news [s].
-        withdraw_distance_m: latched grasp abandoned when the perceived grasp moves this far
-            (or the tracked hand twice this far) from where it was latched [m].
+        withdraw_distance_m: a latched grasp is abandoned (``withdrawn``) when the tracked
+            hand and the board's person-side edge have both moved twice this far away from
+            the robot since the latch [m] (the hand alone when no board is seen).
         offer_settle_s, offer_settle_m: APPROACH starts only once the perceived grasp has
             stayed within ``offer_settle_m`` [m] for ``offer_settle_s`` [s] (the person has
             finished reaching out; 0 s turns the check off).
+        grasp_max_offer_speed_m_s: in GRASP, a board faster than this (the least-squares
+            speed over ``offer_settle_s`` of the perceived board) makes the robot back off
+            (``hand_moving``), and in APPROACH it keeps the target from latching [m/s]: a
+            person reaching out again is not chased with open fingers at the board. The
+            default sits between a drifting hand (the ``drift`` scenarios sway at <= 0.05 m/s)
+            and a reach (peak hand speeds of 0.5-1.2 m/s in handovers, ``people``), above the
+            board's apparent speed when a jittery skeleton moves the AoI (p99 0.16 m/s in
+            ``noisy_skeleton``), and above what the speed-capped gripper can follow near the
+            person (``near_human_tcp_speed_m_s``).
         retry_after_s: a target given up as unreachable is tried again after this long [s].
         max_retries: how many times such a target is retried before the controller waits for
             the offer to change (move by more than ``new_offer_distance_m``).
@@ -132,6 +154,43 @@ class ControllerConfig:
         ready_position_m: TCP position of the ready pose, world [m]; the gripper points +x.
         gripper_open_ctrl, gripper_closed_ctrl: gripper actuator commands (0..255).
         use_hand_sphere: also avoid the perceived hand sphere (not only the forearm capsule).
+        open_loop: the paper's open loop (the ``open_loop`` and ``paper`` variants): the
+            perception result of the cycle the approach starts stands for every result until
+            the grasp ends (APPROACH, GRASP, CLOSE): the grasp and the forearm are perceived
+            once and the arm moves to them without looking again. Off: closed loop.
+        grasp_set: aim at a member of the grasp set (:mod:`planner.grasp_set`) computed on the
+            perceived board, not at perception's single grasp frame. Off, perception's frame
+            is used as it is and no member is ever switched.
+        grasp_set_max_angle_deg: the approach direction may turn this far either way in the
+            board plane from perception's grasp z [deg] (at most 60: the gripper stays on the
+            robot's side of the board, never the person's).
+        grasp_set_angles: how many approach angles span ``±grasp_set_max_angle_deg`` (1: only
+            perception's direction).
+        grasp_set_offsets: how many positions along the edge (1: only its middle).
+        grasp_set_edge_fraction: the positions span this fraction of the edge's usable
+            half-length either side of its middle (0..1).
+        grasp_set_flip: include the 2F-85's 180° turn about its approach axis (fingers
+            swapped) as members (off: the turn nearer the current wrist is always taken).
+        grasp_set_pad_half_width_m: half the finger pad's width [m]: a member is a valid pinch
+            only where the board spans the whole pad width at the edge.
+        grasp_set_person_margin_m: members whose pre-grasp (where the approach ends, the
+            gripper facing the edge) brings the robot nearer the perceived forearm/hand than
+            this are out [m]; at the grasp itself the fingers straddle the board next to the
+            hand: members whose grasp pose leaves the robot within
+            ``contact_min_distance_m`` (+5 mm) of the person are ranked after every other
+            (the collision limit would stop the straight-in short of them).
+        grasp_set_reach_tolerance_m: members the scoring IK cannot reach within this
+            (position + 0.1 m/rad · angle) are out [m].
+        grasp_set_switch_margin: hysteresis: another member replaces the chosen one only if
+            its cost is lower by this much (the costs are dimensionless, about 0..3).
+        grasp_set_recheck_s: the set is scored again this often while the target is not
+            latched [s] (0: every cycle).
+        grasp_set_max_evaluations: at most this many members (nominal first; of each pinch
+            the flip nearer the current wrist, its twin only if that one is out) are scored
+            per search (0: none: the nominal member is kept).
+        grasp_set_edge_window_s: the chosen member's edge is the outermost one seen in this
+            window [s]: perception's segmentation of a steeply tilted board drops its part
+            nearest the robot on some frames, and the board does not shrink (0: this frame's).
     """
 
     solver: str = "daqp"
@@ -165,6 +224,7 @@ class ControllerConfig:
     withdraw_distance_m: float = 0.06
     offer_settle_s: float = 0.3
     offer_settle_m: float = 0.02
+    grasp_max_offer_speed_m_s: float = 0.2
     retry_after_s: float = 2.0
     max_retries: int = 2
     new_offer_distance_m: float = 0.05
@@ -185,6 +245,20 @@ class ControllerConfig:
     gripper_open_ctrl: float = 0.0
     gripper_closed_ctrl: float = 255.0
     use_hand_sphere: bool = True
+    open_loop: bool = False
+    grasp_set: bool = True
+    grasp_set_max_angle_deg: float = 30.0
+    grasp_set_angles: int = 5
+    grasp_set_offsets: int = 3
+    grasp_set_edge_fraction: float = 0.5
+    grasp_set_flip: bool = True
+    grasp_set_pad_half_width_m: float = 0.011
+    grasp_set_person_margin_m: float = 0.03
+    grasp_set_reach_tolerance_m: float = 0.005
+    grasp_set_switch_margin: float = 0.2
+    grasp_set_recheck_s: float = 0.25
+    grasp_set_max_evaluations: int = 8
+    grasp_set_edge_window_s: float = 0.5
 
     def __post_init__(self) -> None:
         available = tuple(qpsolvers.available_solvers)
@@ -193,8 +267,9 @@ class ControllerConfig:
         check_ranges(self, _RANGES, PlannerError)
         for name in ("hold_position_m", "ready_position_m"):
             object.__setattr__(self, name, check_vector(name, getattr(self, name), 3, PlannerError))
-        if not isinstance(self.use_hand_sphere, bool):
-            raise PlannerError(f"use_hand_sphere must be a bool; got {self.use_hand_sphere!r}")
+        for name in ("use_hand_sphere", "open_loop", "grasp_set", "grasp_set_flip"):
+            if not isinstance(getattr(self, name), bool):
+                raise PlannerError(f"{name} must be a bool; got {getattr(self, name)!r}")
         if self.near_human_tcp_speed_m_s > self.max_tcp_speed_m_s:
             raise PlannerError(
                 "near_human_tcp_speed_m_s must be in (0, max_tcp_speed_m_s="

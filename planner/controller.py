@@ -9,16 +9,18 @@ this module turns the goal into joint targets with mink IK around the perceived 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
 import mujoco
 import numpy as np
 
-from perception import PerceptionResult
+from perception import GraspFrame, PerceptionResult
 from planner.config import ControllerConfig
 from planner.errors import PlannerError
 from planner.grasp_pose import gripper_axes, tcp_rotation
+from planner.grasp_set import GraspChooser, GraspSetSearch
 from planner.handoff import CONTACT_PHASES, GRIPPER_CLOSED_PHASES, Cycle, HandoffMachine
 from planner.ik import LINEARISATION_MARGIN_M, ArmIK
 from planner.names import RobotNames
@@ -32,6 +34,8 @@ __all__ = ["HandoffController"]
 # The separation the speed cap needs is measured out to this much beyond the distance at which
 # the cap stops slowing the arm [m]; pairs farther apart cannot change the cap.
 CLEARANCE_QUERY_MARGIN_M = 0.2
+# With ``open_loop``, the phases that act on the one perception result of the approach's start.
+OPEN_LOOP_PHASES = frozenset({Phase.APPROACH, Phase.GRASP, Phase.CLOSE})
 # Solving for the ready pose (once, at construction): at most READY_IK_STEPS IK steps of
 # READY_IK_DT_S with generous speed caps, to within the tolerances below.
 READY_IK_STEPS = 600
@@ -111,6 +115,22 @@ class HandoffController:
         self.ready_q, self.ready_rotation = self._compute_ready(np.array(n.ik_seed_arm_q_rad))
         self.ik.set_posture(self.ready_q)
         self.machine = HandoffMachine(cfg, self.axes, self.ready_rotation)
+        self.grasp_set: GraspChooser | None = None
+        if cfg.grasp_set:
+            ik = self.ik
+            search = GraspSetSearch(
+                model,
+                cfg,
+                self.axes,
+                ik.site_id,
+                ik.arm_qpos,
+                ik.arm_dof,
+                ik.arm_range,
+                self.robot_geoms,
+                self.obstacles,
+            )
+            self.grasp_set = GraspChooser(cfg, search)
+            self.machine.alternatives = _Alternatives(self)
         self.reset(self.ready_q)
 
     @property
@@ -156,7 +176,12 @@ class HandoffController:
         self._q_cmd = q.copy()
         self._prev_driver: float | None = None
         self._last_obstacle_t = -math.inf
+        self._perceived_once: PerceptionResult | None = None  # open loop: the one result used
         self.machine.reset()
+        self._offer_shift: np.ndarray | None = None
+        self._member_in_use = False  # this cycle's offer is a member of the grasp set
+        if self.grasp_set is not None:
+            self.grasp_set.reset()
         self.obstacles.park_forearm(self._data)
         self.obstacles.park_hand(self._data)
 
@@ -193,9 +218,11 @@ class HandoffController:
             self._q_cmd = qm[:6].copy()
         driver = float(qm[6])
         self.ik.set_gripper(driver)
+        if cfg.open_loop and result is not None and self._perceived_once is not None:
+            result = self._perceived_once  # the paper's open loop: no second look
         self._update_obstacles(result, t)
-        machine.perceive(result, t)
         self.ik.update(self._q_cmd)
+        machine.perceive(self._member_offer(result, t), t)
         clearance = self.obstacles.clearance(
             self._data, self.robot_geoms, cfg.speed_far_separation_m + CLEARANCE_QUERY_MARGIN_M
         )
@@ -206,6 +233,11 @@ class HandoffController:
         machine.step(Cycle(t, tcp_p, tcp_r.copy(), driver, speed))
         self._prev_driver = driver
         phase = machine.phase
+        if cfg.open_loop:
+            if phase not in OPEN_LOOP_PHASES:
+                self._perceived_once = None
+            elif self._perceived_once is None and result is not None and result.grasp is not None:
+                self._perceived_once = result  # the grasp the approach started from
         self.ik.obstacle_limit.minimum_distance_from_collisions = LINEARISATION_MARGIN_M + (
             cfg.contact_min_distance_m if phase in CONTACT_PHASES else cfg.collision_min_distance_m
         )
@@ -235,6 +267,69 @@ class HandoffController:
             clearance_m=float(clearance),
         )
 
+    def _member_offer(self, result: PerceptionResult | None, t: float) -> PerceptionResult | None:
+        """This cycle's perception with its grasp replaced by the chosen member of the grasp
+        set on the perceived board (unchanged without a grasp set or a valid pinch).
+
+        The set is scored again (every ``grasp_set_recheck_s``) only before the approach;
+        during it the member changes only when the arm stalls on it. Once the target is
+        latched, no grasp is offered (the gripper hides the member's edge).
+        """
+        chooser = self.grasp_set
+        if chooser is None or result is None or not result.ok or result.grasp is None:
+            return result
+        machine = self.machine
+        if machine.phase not in (Phase.WAIT, Phase.APPROACH, Phase.BACK_OFF, Phase.GRASP):
+            return result
+        raw = result.grasp
+        frame: GraspFrame | None = None
+        tcp_p, tcp_r = self.ik.tcp_pose()
+        if machine.target.latched:
+            if chooser.member is None:
+                return result
+            # From the latch on the gripper hides the member's edge (and, without a robot
+            # self-filter, passes for board next to it): an edge found there moves inward as
+            # the fingers close in, which is no withdrawal. No grasp is offered; the tracked
+            # hand (and the board's points, which are kept) still tell a withdrawal.
+            self._member_in_use = True
+            target = machine.target
+            if machine.phase is Phase.APPROACH and target.position is not None:
+                assert target.rotation is not None
+                # Latched on the way to the pre-grasp: perception still sees the board (the
+                # offer is fresh); the latched member stands for it.
+                return dataclasses.replace(
+                    result, grasp=GraspFrame(target.position, target.rotation)
+                )
+            return dataclasses.replace(result, grasp=None)
+        else:
+            before = chooser.member
+            frame = chooser.offer(
+                result,
+                self._q_cmd,
+                tcp_p,
+                tcp_r,
+                self._data,
+                t,
+                rescore=machine.phase is not Phase.APPROACH,
+            )
+            if chooser.member != before:
+                machine.target.reset()  # a new member: the filter starts on it
+                self._offer_shift = None
+            if machine.phase is not Phase.APPROACH and chooser.all_out:
+                # Every pinch of this offer is out (none reachable clear of the person):
+                # none is taken up; the set is scored again as the offer changes.
+                self._member_in_use = False
+                return dataclasses.replace(result, grasp=None)
+            if frame is not None:
+                self._offer_shift = frame.position - raw.position
+            elif self._offer_shift is not None and machine.target.rotation is not None:
+                # The member is no valid pinch on this one frame (noise): hold it.
+                frame = GraspFrame(raw.position + self._offer_shift, machine.target.rotation)
+        self._member_in_use = frame is not None
+        if frame is None:
+            return result
+        return dataclasses.replace(result, grasp=frame)
+
     def _update_obstacles(self, result: PerceptionResult | None, t: float) -> None:
         """The perceived forearm capsule and hand sphere into the planning model; parked after
         ``obstacle_memory_s`` without news."""
@@ -250,3 +345,26 @@ class HandoffController:
         if t - self._last_obstacle_t > cfg.obstacle_memory_s:
             obs.park_forearm(data)
             obs.park_hand(data)
+
+
+class _Alternatives:
+    """The controller's grasp set as the state machine's :class:`GraspAlternatives`."""
+
+    def __init__(self, controller: HandoffController) -> None:
+        self.controller = controller
+
+    def has_alternative(self) -> bool:
+        chooser = self.controller.grasp_set
+        return chooser is not None and chooser.has_alternative()
+
+    def keeps_flip(self) -> bool:
+        return self.controller._member_in_use
+
+    def switch(self, k: Cycle) -> GraspFrame | None:
+        c = self.controller
+        if c.grasp_set is None:
+            return None
+        frame = c.grasp_set.switch(c._q_cmd, c._data, k.t)
+        if frame is not None:
+            c._offer_shift = None
+        return frame

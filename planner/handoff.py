@@ -13,6 +13,7 @@ import collections
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -24,7 +25,7 @@ from planner.target_filter import GraspTargetFilter
 from planner.transitions import TRANSITIONS, Transition, mermaid, rows_of
 from planner.types import Phase, Reason
 
-__all__ = ["Cycle", "HandoffMachine", "markdown"]
+__all__ = ["Cycle", "GraspAlternatives", "HandoffMachine", "markdown"]
 
 # Weight of the orientation error in the progress measure of "stalled" [m/rad]: 0.1 m per
 # radian makes a 6 deg error count as 1 cm, the size of the pre-grasp tolerance.
@@ -35,8 +36,8 @@ SETTLE_SPAN_FRACTION = 0.8
 # Backing off resumes an approach only once the gripper is about open: the driver within this
 # of gripper_open_rad [rad] (a board held a moment ago may keep the fingers from opening fully).
 REOPEN_MARGIN_RAD = 0.05
-# The tracked hand is far noisier than the board's edge: it has to move this many times
-# withdraw_distance_m to count as withdrawn.
+# A withdrawal moves the hand and the board's edge this many times withdraw_distance_m away
+# (the person pulls back ~0.2 m; a drifting hand sways a few cm and is followed).
 HAND_WITHDRAW_FACTOR = 2.0
 
 
@@ -59,6 +60,23 @@ class Cycle:
     driver_speed: float
 
 
+class GraspAlternatives(Protocol):
+    """Other grasps of the same offer (the grasp set, :class:`planner.grasp_set.GraspChooser`
+    through the controller): asked before a stalled approach is given up as unreachable."""
+
+    def has_alternative(self) -> bool:
+        """Another member is known to be valid, reachable and clear of the person."""
+        ...
+
+    def keeps_flip(self) -> bool:
+        """The target is a chosen member: its x sign (the flip) is part of the choice."""
+        ...
+
+    def switch(self, k: Cycle) -> GraspFrame | None:
+        """Give the current member up; the grasp frame of the best other one, or None."""
+        ...
+
+
 @dataclass
 class _Seen:
     """What perception has told the machine, and when."""
@@ -66,12 +84,20 @@ class _Seen:
     offer: GraspFrame | None = None  # this cycle's grasp, when perception is OK
     withheld: bool = False  # this cycle's "mine!" cue
     hand: np.ndarray | None = None  # the last tracked hand, world [m]
+    board: np.ndarray | None = None  # this cycle's board points (N, 3), world [m]
+    edge_m: float | None = None  # this cycle's person-side board edge along the latched z [m]
     last_offer_t: float = -math.inf
     last_skeleton_t: float = -math.inf
     last_hand_t: float = -math.inf
     offer_track: collections.deque[tuple[float, np.ndarray]] = field(
         default_factory=collections.deque
     )
+    # The board's motion over the last offer_settle_s (its speed: board_speed_m_s): per cycle
+    # its person-side edge along the grasp z (relative to ``motion_ref``) and its centroid.
+    motion_track: collections.deque[tuple[float, float, np.ndarray]] = field(
+        default_factory=collections.deque
+    )
+    motion_ref: np.ndarray | None = None
 
 
 @dataclass
@@ -86,10 +112,14 @@ class _Attempts:
 
 @dataclass
 class _Latch:
-    """Where the hand was when the grasp target was latched."""
+    """Where the hand, the target and the board's person-side edge were when the grasp target
+    was latched (from then on the target moves with the tracked hand, on the board's plane)."""
 
     hand: np.ndarray | None = None
     hand_to_target_m: float | None = None
+    target: np.ndarray | None = None  # the target at the latch, world [m]
+    axis: np.ndarray | None = None  # the grasp z at the latch (toward the robot), world
+    edge_m: float | None = None  # the board's person-side edge along ``axis`` [m]
 
 
 class HandoffMachine:
@@ -107,6 +137,9 @@ class HandoffMachine:
         self.config, self.axes = config, axes
         self.ready_rotation = np.array(ready_rotation, dtype=float)
         self.target = GraspTargetFilter(config.target_filter_tau_s)
+        # The grasp set, when the controller has one: the target's x sign is then the chosen
+        # member's flip (kept as it is), and a stalled approach first tries another member.
+        self.alternatives: GraspAlternatives | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -140,6 +173,12 @@ class HandoffMachine:
             if hand is not None:
                 seen.hand, seen.last_hand_t = hand, t
             seen.withheld = result.status is Status.HAND_NOT_OFFERED
+            pts = result.target_points
+            seen.board = None if result.plane is None or pts is None or len(pts) == 0 else pts
+            seen.edge_m = self._person_edge(seen.board)
+            self._track_motion(t)
+            if self.target.latched and self.phase in (Phase.APPROACH, Phase.GRASP):
+                self._follow_hand(result)
             if result.ok and result.grasp is not None:
                 seen.offer, seen.last_offer_t = result.grasp, t
                 self.target.update(result.grasp.position, result.grasp.rotation, cfg.dt_s)
@@ -151,6 +190,77 @@ class HandoffMachine:
             self.attempts.rejected = None
             if not self.target.latched:
                 self.target.reset()
+
+    def _person_edge(self, board: np.ndarray | None) -> float | None:
+        """The board's person-side edge along the latched grasp z [m]: the least projection of
+        the board points. The gripper comes from the robot's side, so hiding part of the board
+        can only move this edge toward the robot, never away from it; None before the latch or
+        without a board this cycle."""
+        axis = self.latch.axis
+        if axis is None or board is None:
+            return None
+        return float(np.min(board @ axis))
+
+    def _follow_hand(self, result: PerceptionResult) -> None:
+        """A latched target follows the tracked hand (the board is rigid in it) and stays on
+        the board's visible plane; the perceived grasp point is not used, for the gripper hides
+        the edge it would be found on."""
+        latch, seen, target = self.latch, self.seen, self.target
+        if latch.hand is None or latch.target is None or seen.hand is None:
+            return
+        p = latch.target + (seen.hand - latch.hand)
+        plane = result.plane
+        if plane is not None:
+            n = np.asarray(plane.normal, dtype=float)
+            p = p - (float(n @ p) + float(plane.offset)) * n
+        cfg = self.config
+        tau = cfg.target_filter_tau_s
+        alpha = 1.0 if tau == 0.0 else 1.0 - math.exp(-cfg.dt_s / tau)
+        assert target.position is not None
+        target.position = target.position + alpha * (p - target.position)
+
+    def _motion_axis(self) -> np.ndarray | None:
+        """The grasp z the board's motion is measured along: the latched one, else the
+        filtered target's (it turns slowly)."""
+        if self.latch.axis is not None:
+            return self.latch.axis
+        rot = self.target.rotation
+        return None if rot is None else rot[:, 2]
+
+    def _track_motion(self, t: float) -> None:
+        seen, track = self.seen, self.seen.motion_track
+        axis = self._motion_axis()
+        if seen.board is None or axis is None:
+            return
+        centroid = seen.board.mean(axis=0)
+        if seen.motion_ref is None or not track:
+            seen.motion_ref = centroid
+        # Relative to a point near the board, so the slow turn of the axis adds no motion.
+        edge = float(np.min((seen.board - seen.motion_ref) @ axis))
+        track.append((t, edge, centroid))
+        while track and track[0][0] < t - self.config.offer_settle_s:
+            track.popleft()
+
+    def board_speed_m_s(self) -> float:
+        """Speed of the perceived board [m/s], least-squares slopes over the last
+        ``offer_settle_s``: along the grasp z, of its person-side edge (the gripper, coming
+        from the robot's side, hides only the other one); across it, of its centroid (which
+        the gripper's occlusion shifts along z). The depth image's board is steadier than the
+        tracked hand, whose jitter a person's reach cannot be told from. 0 until the track
+        spans most of that window."""
+        track, cfg, axis = self.seen.motion_track, self.config, self._motion_axis()
+        if axis is None or len(track) < 3:
+            return 0.0
+        if track[-1][0] - track[0][0] < SETTLE_SPAN_FRACTION * cfg.offer_settle_s:
+            return 0.0
+        ts = np.array([s[0] for s in track])
+        dt = ts - ts.mean()
+        edges = np.array([s[1] for s in track])
+        centroids = np.array([s[2] for s in track])
+        v_edge = float(dt @ (edges - edges.mean())) / float(dt @ dt)
+        v_centroid = dt @ (centroids - centroids.mean(axis=0)) / float(dt @ dt)
+        across = v_centroid - float(v_centroid @ axis) * axis
+        return math.hypot(v_edge, float(np.linalg.norm(across)))
 
     def _offer_settled(self) -> bool:
         """The perceived grasp stayed within ``offer_settle_m`` of its latest position for
@@ -265,23 +375,39 @@ class HandoffMachine:
         """No progress toward the goal for ``unreachable_timeout_s``."""
         return self.stalled(k)
 
+    def guard_stalled_other_grasp(self, k: Cycle) -> bool:
+        """No progress toward the goal for ``unreachable_timeout_s``, and the grasp set has
+        another member to try."""
+        return (
+            self.alternatives is not None
+            and self.stalled(k)
+            and self.alternatives.has_alternative()
+        )
+
     def guard_skeleton_lost(self, k: Cycle) -> bool:
         """No forearm from perception for ``perception_timeout_s``."""
         return k.t - self.seen.last_skeleton_t > self.config.perception_timeout_s
 
     def guard_board_moved(self, k: Cycle) -> bool:
-        """The perceived grasp left the latched one, or the tracked hand left where it was."""
-        cfg, seen = self.config, self.seen
-        assert self.target.position is not None
-        moved = seen.offer is not None and bool(
-            np.linalg.norm(seen.offer.position - self.target.position) > cfg.withdraw_distance_m
-        )
-        if seen.hand is not None and self.latch.hand is not None:
-            moved = moved or bool(
-                np.linalg.norm(seen.hand - self.latch.hand)
-                > HAND_WITHDRAW_FACTOR * cfg.withdraw_distance_m
-            )
-        return moved
+        """The board was pulled back: the tracked hand moved twice ``withdraw_distance_m``
+        away from the robot (along the latched grasp z) since the latch, and so did the board's
+        person-side edge when a board is seen (hiding part of the board cannot move that edge
+        away; a hand drifting a few centimetres is followed, not taken for a withdrawal). A
+        perceived grasp point that jumped is no evidence."""
+        cfg, seen, latch = self.config, self.seen, self.latch
+        if seen.hand is None or latch.hand is None or latch.axis is None:
+            return False
+        far = HAND_WITHDRAW_FACTOR * cfg.withdraw_distance_m
+        if float((latch.hand - seen.hand) @ latch.axis) <= far:
+            return False
+        if seen.edge_m is None or latch.edge_m is None:
+            return True
+        return latch.edge_m - seen.edge_m > far
+
+    def guard_hand_moving(self, k: Cycle) -> bool:
+        """The board in the hand moves faster than ``grasp_max_offer_speed_m_s``: a person
+        still reaching (or reaching again) is not chased with the fingers open at the board."""
+        return self.board_speed_m_s() > self.config.grasp_max_offer_speed_m_s
 
     def guard_at_grasp(self, k: Cycle) -> bool:
         """The TCP is within the grasp tolerances of the grasp pose."""
@@ -357,12 +483,19 @@ class HandoffMachine:
         self._go_ready()
 
     def work_approach(self, k: Cycle) -> None:
-        """Follow the filtered target to its pre-grasp standoff; latch it once close."""
+        """Follow the filtered target to its pre-grasp standoff; latch it once close and the
+        hand is still (a target latched while the person still moves would keep the filter's
+        lag behind the board); a hand that starts moving again unlatches it."""
         cfg, target = self.config, self.target
         assert target.position is not None and target.rotation is not None
-        if np.linalg.norm(k.tcp_p - target.position) < cfg.latch_distance_m:
+        moving = self.guard_hand_moving(k)
+        if target.latched and moving:
+            target.latched, self.latch = False, _Latch()
+        elif not moving and np.linalg.norm(k.tcp_p - target.position) < cfg.latch_distance_m:
             self._latch()
-        ref = k.tcp_r if self.grasp_pose is None else self.grasp_pose[:3, :3]
+        ref: np.ndarray | None = k.tcp_r if self.grasp_pose is None else self.grasp_pose[:3, :3]
+        if self.alternatives is not None and self.alternatives.keeps_flip():
+            ref = None  # the member's flip is part of the choice
         self.grasp_pose = grasp_tcp_pose(
             target.position, target.rotation, cfg.insertion_depth_m, self.axes, ref
         )
@@ -370,8 +503,18 @@ class HandoffMachine:
         self.goal_p = pregrasp_position(target.position, target.rotation, cfg.standoff_m)
 
     def work_grasp(self, k: Cycle) -> None:
-        """Straight in along grasp -z to the latched grasp pose."""
-        assert self.grasp_pose is not None and self.target.position is not None
+        """Straight in along grasp -z to the grasp pose of the latched target, which follows
+        the tracked hand (a drifting hand is followed to the end)."""
+        target = self.target
+        assert self.grasp_pose is not None and target.position is not None
+        assert target.rotation is not None
+        self.grasp_pose = grasp_tcp_pose(
+            target.position,
+            target.rotation,
+            self.config.insertion_depth_m,
+            self.axes,
+            self.grasp_pose[:3, :3],
+        )
         self.goal_p, self.goal_r = self.grasp_pose[:3, 3], self.grasp_pose[:3, :3]
 
     def work_hold_still(self, k: Cycle) -> None:
@@ -400,12 +543,16 @@ class HandoffMachine:
         if target.latched or target.position is None:
             return
         target.latched = True
+        axis = None if target.rotation is None else np.array(target.rotation[:, 2], dtype=float)
         self.latch = _Latch(
             hand=None if hand is None else hand.copy(),
             hand_to_target_m=None
             if hand is None
             else float(np.linalg.norm(hand - target.position)),
+            target=target.position.copy(),
+            axis=axis,
         )
+        self.latch.edge_m = self._person_edge(self.seen.board)
 
     # --- entering a phase -------------------------------------------------------------------
 
@@ -453,6 +600,13 @@ class HandoffMachine:
     def action_stop_here(self, k: Cycle) -> None:
         """Hold the board where the arm stopped."""
         self.goal_p = k.tcp_p.copy()
+
+    def action_switch_grasp(self, k: Cycle) -> None:
+        """Give up this member of the grasp set and aim at the best other one."""
+        frame = None if self.alternatives is None else self.alternatives.switch(k)
+        if frame is not None:
+            self.target.position = np.array(frame.position, dtype=float)
+            self.target.rotation = np.array(frame.rotation, dtype=float)
 
 
 # Phases in which the fingers are at the board, and in which the gripper is closed.

@@ -33,6 +33,8 @@ class Reason(enum.StrEnum):
     PERCEPTION_LOST = "perception_lost"  # no valid grasp / skeleton for perception_timeout_s
     AT_PREGRASP = "at_pregrasp"  # the TCP reached the standoff on the grasp +z axis
     UNREACHABLE = "unreachable"  # no progress toward the goal for unreachable_timeout_s
+    OTHER_GRASP = "other_grasp"  # stalled: another member of the grasp set is tried
+    HAND_MOVING = "hand_moving"  # the hand moves too fast to be grasped (still reaching)
     WITHDRAWN = "withdrawn"  # the board (or the hand) moved away from where it was latched
     AT_GRASP = "at_grasp"  # the TCP reached the grasp pose
     MISSED = "missed"  # the fingers closed on nothing (driver past gripper_empty_rad)

@@ -168,7 +168,9 @@ def test_hand_withdrawn_during_grasp_backs_off() -> None:
     assert tr.commands[-1].phase is Phase.BACK_OFF and tr.commands[-1].reason == "withdrawn"
 
 
-def test_target_follows_drift_then_latches() -> None:
+def test_target_follows_drift_to_the_grasp() -> None:
+    """A drifting offer is followed in APPROACH and, latched, through GRASP with the tracked
+    hand (issue 15: the latch no longer freezes the target at the standoff)."""
     loop = KinematicLoop(make_controller())
     drift = np.array([0.0, 0.02, 0.0])  # [m/s]: slow, like the drift scenario
     tr = loop.run(
@@ -179,8 +181,12 @@ def test_target_follows_drift_then_latches() -> None:
     i = tr.first("GRASP")
     approach_targets = np.array([c.tcp_target[:3, 3] for c in tr.commands[:i]])
     assert approach_targets[-1, 1] - approach_targets[5, 1] > 0.01  # followed the drift
-    grasp_targets = np.array([c.tcp_target[:3, 3] for c in tr.commands[i:]])
-    assert np.ptp(grasp_targets, axis=0).max() < 1e-9  # latched
+    grasp = [(t, c.tcp_target[:3, 3]) for t, c in zip(tr.times[i:], tr.commands[i:], strict=True)]
+    (t0, p0), (t1, p1) = grasp[0], grasp[-1]
+    assert t1 - t0 > 0.3 and tr.commands[-1].phase is Phase.CLOSE
+    # The latched target kept following: within the filter's lag of the drift over GRASP.
+    assert (p1[1] - p0[1]) == pytest.approx(drift[1] * (t1 - t0), abs=0.004)
+    assert abs(p1[0] - p0[0]) < 0.002 and abs(p1[2] - p0[2]) < 0.002
 
 
 def test_bad_inputs_raise_naming_the_argument() -> None:

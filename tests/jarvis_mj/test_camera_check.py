@@ -1,0 +1,78 @@
+"""The camera check from the robot's own arm (issue 15): a knocked camera is corrected to within
+0.5 deg and 5 mm of the truth (scored from ground truth), or reported and the robot holds."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from jarvis_mj.camera_check import CameraCheckConfig, pose_error
+from jarvis_mj.episode import build_episode
+from jarvis_mj.errors import ConfigError
+from jarvis_mj.faults import bump_rotation
+from jarvis_mj.sensors import world_from_optical
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+def _reader(ep, mode: str):
+    rng = np.random.default_rng(7)
+    if mode == "full":
+        z = ep.camera.noise.apply(ep.camera.render_clean(ep.data), rng)
+        return lambda r, c: z[r, c]
+    return lambda r, c: ep.camera.measure_pixels(ep.data, r, c, rng)
+
+
+@pytest.mark.parametrize("mode", ["window", "full"])
+@pytest.mark.parametrize("bump_deg", [0.0, 2.0, 5.0])
+def test_a_knocked_camera_is_corrected_from_the_arm(mode: str, bump_deg: float) -> None:
+    ep = build_episode("nominal", 11, sensing=mode)
+    truth = world_from_optical(ep.data, ep.camera_id)
+    believed = truth.copy()
+    if bump_deg:
+        believed[:3, :3] = truth[:3, :3] @ bump_rotation(np.random.default_rng(5), bump_deg)
+    res = ep.camera_monitor.check.run(ep.measured_q(), believed, _reader(ep, mode))
+    ep.camera.close()
+    assert res.ok, res.why
+    deg, m = pose_error(res.world_from_camera, truth)
+    assert deg < 0.5 and m < 0.005, (deg, m)
+    assert abs(res.correction_deg - bump_deg) < 0.5
+
+
+def test_without_the_robot_in_view_the_check_fails_and_the_robot_holds() -> None:
+    ep = build_episode("nominal", 12, sensing="window")
+    mon = ep.camera_monitor
+    believed = world_from_optical(ep.data, ep.camera_id)
+    text = mon.update(0.0, ep.measured_q(), believed, lambda r, c: np.zeros(len(r)))
+    ep.camera.close()
+    assert not mon.calibrated and text is not None and "holding still" in text
+    assert mon.last is not None and not mon.last.ok and "too few returns" in mon.last.why
+    # The loop gives the controller no perception while the camera is not calibrated.
+    assert ep.perceive(None, ep.tracker.read(ep.data, np.random.default_rng(0))) is None
+
+
+def test_the_bump_episode_records_the_corrected_camera_error() -> None:
+    ep = build_episode("faults_camera_bump", 1003, sensing="window")
+    ep.spec = dataclasses.replace(ep.spec, time_limit_s=0.3)
+    rec = ep.run()
+    assert rec.faults_injected.get("camera_bump") == 1
+    assert rec.camera_error_deg is not None and rec.camera_error_mm is not None
+    assert rec.camera_error_deg < 0.5 and rec.camera_error_mm < 5.0
+    # ... scored against the truth: the calibration alone is off by the bump (2-5 deg).
+    truth = world_from_optical(ep.data, ep.camera_id)
+    assert pose_error(ep.faults.calibration(truth), truth)[0] > 1.9
+
+
+def test_bad_config_and_pixels_are_named() -> None:
+    with pytest.raises(ConfigError, match=r"camera_check\.trim_m"):
+        CameraCheckConfig(trim_m=())
+    with pytest.raises(ConfigError, match=r"camera_check\.max_pixels"):
+        CameraCheckConfig(max_pixels=0)
+    ep = build_episode("nominal", 1, sensing="window")
+    with pytest.raises(ConfigError, match="rows and cols"):
+        ep.camera.measure_pixels(ep.data, np.array([1.0]), np.array([2]))
+    with pytest.raises(ConfigError, match="pixels must lie"):
+        ep.camera.measure_pixels(ep.data, np.array([480]), np.array([2]))
+    ep.camera.close()

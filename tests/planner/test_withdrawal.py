@@ -1,0 +1,144 @@
+"""Withdrawal is told from evidence occlusion cannot fake, and a latched target follows the hand.
+
+Issue 15: when the gripper enters the camera's view of the board it hides the board's far edge,
+where perception finds the grasp point, so the perceived grasp point jumps toward the person's
+hand. That jump is no withdrawal. A withdrawal moves the tracked hand and the board's person-side
+edge away from the robot together; a drifting hand moves the board, and the latched target
+follows it on the board's plane.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception import Capsule, GraspFrame, PerceptionResult, Plane, Skeleton, Sphere, Status
+from planner import ControllerConfig, Phase
+from planner.grasp_pose import GripperAxes
+from planner.handoff import HAND_WITHDRAW_FACTOR, Cycle, HandoffMachine
+from tests.planner.handoff_sim import ELBOW_TO_HAND_M, NOMINAL_GRASP, grasp_rotation
+
+Z = np.array([-1.0, 0.0, 0.0])  # grasp z: from the board toward the robot (world -x)
+BOARD_LENGTH_M = 0.10
+BOARD_WIDTH_M = 0.08
+HAND_TO_EDGE_M = 0.108
+FAR = HAND_WITHDRAW_FACTOR * ControllerConfig().withdraw_distance_m
+
+
+def board(
+    shift: np.ndarray | None = None,
+    hand_shift: np.ndarray | None = None,
+    hidden_far_m: float = 0.0,
+    seen: bool = True,
+) -> PerceptionResult:
+    """A level board whose far (robot-side) edge is at NOMINAL_GRASP + ``shift``, held by a hand
+    at ``hand_shift`` from where it holds it; ``hidden_far_m`` of its robot-side part is hidden
+    (by the gripper): its points are gone and the grasp point is found on what is left."""
+    shift = np.zeros(3) if shift is None else np.asarray(shift, float)
+    hand_shift = shift if hand_shift is None else np.asarray(hand_shift, float)
+    far = NOMINAL_GRASP + shift
+    rot = grasp_rotation(Z)
+    along = np.arange(hidden_far_m, BOARD_LENGTH_M + 1e-9, 0.004)
+    across = np.arange(-BOARD_WIDTH_M / 2, BOARD_WIDTH_M / 2 + 1e-9, 0.004)
+    ga, gc = (v.ravel() for v in np.meshgrid(along, across))
+    pts = far[None, :] - ga[:, None] * Z[None, :] + gc[:, None] * np.array([0.0, 1.0, 0.0])
+    hand = NOMINAL_GRASP - HAND_TO_EDGE_M * Z + hand_shift
+    elbow = hand - ELBOW_TO_HAND_M * Z
+    grasp = far - hidden_far_m * Z  # the nearest visible point to the query: on the hole's edge
+    return PerceptionResult(
+        status=Status.OK if seen else Status.NOT_A_BOARD,
+        forearm=Capsule(elbow, hand, 0.05),
+        hand_sphere=Sphere(hand + 0.02 * Z, 0.06),
+        plane=Plane(np.array([0.0, 0.0, 1.0]), -float(far[2]), len(pts)) if seen else None,
+        target_points=pts if seen else np.zeros((0, 3)),
+        grasp=GraspFrame(grasp, rot) if seen else None,
+        skeleton=Skeleton(elbow, hand, 0.0),
+    )
+
+
+def cycle(t: float, tcp: np.ndarray, rot: np.ndarray | None = None) -> Cycle:
+    return Cycle(t, np.asarray(tcp, float), np.eye(3) if rot is None else rot, 0.0, 0.0)
+
+
+def latched_machine() -> tuple[HandoffMachine, float]:
+    """A machine that has followed a still board to its pre-grasp and latched it (GRASP)."""
+    cfg = ControllerConfig()
+    m = HandoffMachine(cfg, GripperAxes(0, 2, 1.0), np.eye(3))
+    t = 0.0
+    for _ in range(20):
+        m.perceive(board(), t)
+        t += cfg.dt_s
+    m.phase, m.phase_t = Phase.APPROACH, t
+    pregrasp = NOMINAL_GRASP + cfg.standoff_m * Z
+    m.perceive(board(), t)
+    m.step(cycle(t, pregrasp))  # at the standoff: latched (the goal's rotation is set)
+    t += cfg.dt_s
+    m.perceive(board(), t)
+    m.step(cycle(t, pregrasp, m.goal_r))  # at the pre-grasp pose: GRASP (at_pregrasp)
+    assert m.target.latched and m.phase is Phase.GRASP
+    return m, t
+
+
+def run(m: HandoffMachine, t: float, result: PerceptionResult, n: int = 30) -> float:
+    tcp = NOMINAL_GRASP + 0.05 * Z
+    for _ in range(n):
+        t += m.config.dt_s
+        m.perceive(result, t)
+        if m.phase is not Phase.GRASP:
+            break
+        m.step(cycle(t, tcp, m.goal_r))
+    return t
+
+
+@pytest.mark.parametrize("hidden_m", [0.03, 0.06, 0.09])
+def test_a_grasp_point_that_jumped_under_occlusion_is_not_a_withdrawal(hidden_m: float) -> None:
+    m, t = latched_machine()
+    latched = m.target.position.copy()
+    run(m, t, board(hidden_far_m=hidden_m))
+    assert m.phase is Phase.GRASP  # no BACK_OFF (withdrawn)
+    # The target stayed on the board (the hand did not move); the jump was not followed.
+    assert np.linalg.norm(m.target.position - latched) < 0.002
+
+
+def test_the_hand_and_the_board_pulled_back_together_is_a_withdrawal() -> None:
+    m, t = latched_machine()
+    run(m, t, board(shift=-(FAR + 0.03) * Z))
+    assert m.phase is Phase.BACK_OFF and m.reason == "withdrawn"
+
+
+def test_the_hand_pulled_back_with_the_board_staying_is_not_a_withdrawal() -> None:
+    # e.g. a tracking glitch of the hand: the board, seen, did not move.
+    m, t = latched_machine()
+    run(m, t, board(hand_shift=-(FAR + 0.03) * Z))
+    assert m.phase is Phase.GRASP
+
+
+def test_a_hidden_board_needs_the_hand_alone_to_go_far() -> None:
+    m, t = latched_machine()
+    run(m, t, board(shift=-(FAR - 0.02) * Z, seen=False))
+    assert m.phase is Phase.GRASP
+    m, t = latched_machine()
+    run(m, t, board(shift=-(FAR + 0.02) * Z, seen=False))
+    assert m.phase is Phase.BACK_OFF and m.reason == "withdrawn"
+
+
+def test_a_drift_smaller_than_the_withdrawal_distance_is_followed_to_the_grasp() -> None:
+    m, t = latched_machine()
+    latched = m.target.position.copy()
+    drift = np.array([0.03, 0.04, 0.015])  # away, sideways and up: a sway, not a withdrawal
+    # A drift is slow (the drift scenarios sway at <= 5 cm/s): reached over 1.2 s, then held.
+    ramp = 36
+    for i in range(1, ramp + 1):
+        t = run(m, t, board(shift=drift * i / ramp, hidden_far_m=0.05), n=1)
+    run(m, t, board(shift=drift, hidden_far_m=0.05), n=60)
+    assert m.phase is Phase.GRASP
+    np.testing.assert_allclose(m.target.position, latched + drift, atol=0.002)
+    # ... and the grasp goal moved with it.
+    np.testing.assert_allclose(m.grasp_pose[:3, 3], m.target.position - 0.02 * Z, atol=1e-6)
+
+
+def test_the_followed_target_stays_on_the_perceived_plane() -> None:
+    # The tracked hand reads 8 mm high (tracker error); the board's plane did not move.
+    m, t = latched_machine()
+    run(m, t, board(hand_shift=np.array([0.0, 0.0, 0.008])), n=60)
+    assert abs(m.target.position[2] - NOMINAL_GRASP[2]) < 1e-6
