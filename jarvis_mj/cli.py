@@ -1,4 +1,5 @@
-"""``jarvis-mj``: run an episode, evaluate a batch, list scenarios, run a benchmark."""
+"""``jarvis-mj``: run an episode, evaluate a batch, run the handover benchmark, list
+scenarios and variants, run a speed benchmark."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import os
 import shlex
 import sys
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from jarvis_mj.errors import JarvisError
 
@@ -58,6 +59,31 @@ def _sensing_flag(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _variant_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--variant",
+        default="ours",
+        metavar="NAME|FILE.toml",
+        help="the robot's configuration: a built-in variant (jarvis-mj variants lists them) "
+        "or a variant file; default ours",
+    )
+
+
+def _executor_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=_positive_int("--workers"), default=os.cpu_count() or 1)
+    parser.add_argument(
+        "--executor",
+        choices=["process", "ray"],
+        default="process",
+        help="where episodes run: a local process pool, or Ray (pip install 'jarvis-mj[ray]')",
+    )
+    parser.add_argument(
+        "--address",
+        help="with --executor ray: an existing cluster (e.g. 10.0.0.5:6379 or auto); "
+        "default: start a local Ray instance on loopback",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="jarvis-mj", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -69,35 +95,44 @@ def _parser() -> argparse.ArgumentParser:
     ep.add_argument("--spawn", action="store_true", help="open the Rerun viewer live")
     ep.add_argument("--json", type=Path, help="write the episode record here")
     _sensing_flag(ep)
+    _variant_flag(ep)
 
     ev = sub.add_parser("eval", help="run a seeded batch and summarise success rates")
     ev.add_argument("--scenario", action="append", required=True, help="repeatable")
     ev.add_argument("--episodes", type=_positive_int("--episodes"), default=20)
-    ev.add_argument("--workers", type=_positive_int("--workers"), default=os.cpu_count() or 1)
     ev.add_argument("--seed", type=_positive_int("--seed"), default=0, help="first seed")
     ev.add_argument("--json", type=Path, required=True, help="JSON lines, one per episode")
     ev.add_argument("--resume", action="store_true", help="skip episodes already in --json")
     ev.add_argument("--min-success", type=_fraction, help="exit 1 if a scenario falls below")
     ev.add_argument("--record-failures", type=Path, help="save an .rrd of each failed episode")
     ev.add_argument("--no-progress", action="store_true")
-    ev.add_argument(
-        "--executor",
-        choices=["process", "ray"],
-        default="process",
-        help="where episodes run: a local process pool, or Ray (pip install 'jarvis-mj[ray]')",
-    )
-    ev.add_argument(
-        "--address",
-        help="with --executor ray: an existing cluster (e.g. 10.0.0.5:6379 or auto); "
-        "default: start a local Ray instance on loopback",
-    )
+    _executor_flags(ev)
     _sensing_flag(ev)
+    _variant_flag(ev)
     ev.add_argument("--report", type=Path, metavar="DIR", help="write DIR/report.md and plots")
     ev.add_argument(
         "--compare", type=Path, metavar="OLD.jsonl", help="compare with an earlier --json file"
     )
 
+    bm = sub.add_parser(
+        "benchmark", help="run variants on a fixed split; tables, plots and records in --out"
+    )
+    bm.add_argument("--split", default="standard", help="a built-in split (default standard)")
+    bm.add_argument(
+        "--variant",
+        action="append",
+        metavar="NAME|FILE.toml",
+        help="repeatable; default: every built-in variant (ours always runs)",
+    )
+    bm.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    bm.add_argument("--resume", action="store_true", help="keep episodes already in --out")
+    bm.add_argument("--no-progress", action="store_true")
+    bm.add_argument("--no-plots", action="store_true", help="tables and records only")
+    _executor_flags(bm)
+
     sub.add_parser("scenarios", help="list the built-in scenarios")
+    sub.add_parser("variants", help="list the built-in variants")
+    sub.add_parser("splits", help="list the built-in benchmark splits")
 
     bp = sub.add_parser("bench", help="run a benchmark from bench/")
     bp.add_argument("name", choices=["perception", "planner", "loop"])
@@ -107,7 +142,7 @@ def _parser() -> argparse.ArgumentParser:
 def _episode(args: argparse.Namespace) -> int:
     from jarvis_mj.episode import build_episode
 
-    episode = build_episode(args.scenario, args.seed, sensing=args.sensing)
+    episode = build_episode(args.scenario, args.seed, sensing=args.sensing, variant=args.variant)
     observer = None
     if args.rrd is not None or args.spawn:
         from jarvis_mj.viz import Recorder
@@ -120,7 +155,8 @@ def _episode(args: argparse.Namespace) -> int:
         args.json.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
     handover = "-" if result.time_to_handover_s is None else f"{result.time_to_handover_s:.2f}"
     print(
-        f"{result.scenario} seed {result.seed} ({result.sensing} sensing): {result.outcome} "
+        f"{result.scenario} seed {result.seed} ({result.sensing} sensing, variant "
+        f"{result.variant}): {result.outcome} "
         f"({result.reason}); "
         f"handover {handover} s, "
         f"min clearance {1000 * result.min_clearance_m:.0f} mm, sim {result.sim_s:.1f} s in "
@@ -143,7 +179,11 @@ def _stopped(args: argparse.Namespace, argv: list[str], exc: BaseException) -> i
     else:
         what, code = "interrupted (SIGINT)", 130
     total = len({(s, i) for s in args.scenario for i in range(args.episodes)})
-    done = len(batch_records(args.json, args.scenario, args.episodes, args.seed, args.sensing))
+    done = len(
+        batch_records(
+            args.json, args.scenario, args.episodes, args.seed, args.sensing, args.variant
+        )
+    )
     again = shlex.join(["jarvis-mj", *argv, *([] if args.resume else ["--resume"])])
     print(
         f"jarvis-mj: {what}: cancelled the pending episodes and stopped the workers; "
@@ -193,6 +233,7 @@ def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
             executor=args.executor,
             address=args.address,
             sensing=args.sensing,
+            variant=args.variant,
         )
     except (KeyboardInterrupt, Terminated) as exc:
         return _stopped(args, argv, exc)
@@ -222,10 +263,48 @@ def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
 def _scenarios() -> int:
     from jarvis_mj.scenario import builtin_names, load_scenario
 
-    names = builtin_names()
+    return _list(builtin_names(), lambda n: load_scenario(n).description)
+
+
+def _benchmark(args: argparse.Namespace, argv: list[str]) -> int:
+    from jarvis_mj.benchmark import format_benchmark, load_split, run_benchmark
+    from jarvis_mj.evaluate import Terminated, stop_on_signals
+    from jarvis_mj.variants import load_variant
+
+    split = load_split(args.split)  # bad names fail before anything runs
+    for v in args.variant or []:
+        load_variant(v)
+    with stop_on_signals():
+        try:
+            summaries = run_benchmark(
+                split,
+                args.variant,
+                args.out,
+                workers=args.workers,
+                executor=args.executor,
+                address=args.address,
+                resume=args.resume,
+                progress=not args.no_progress,
+                plots=not args.no_plots,
+            )
+        except (KeyboardInterrupt, Terminated) as exc:
+            code = 128 + exc.signum if isinstance(exc, Terminated) else 130
+            again = shlex.join(["jarvis-mj", *argv, *([] if args.resume else ["--resume"])])
+            print(
+                f"jarvis-mj: stopped; finished episodes are in {args.out}/*.jsonl; "
+                f"to finish the benchmark: {again}",
+                file=sys.stderr,
+            )
+            return code
+    print(format_benchmark(split, summaries))
+    print(f"tables, plots and records: {args.out}")
+    return 0
+
+
+def _list(names: list[str], describe: Any) -> int:
     width = max(len(n) for n in names)
     for name in names:
-        print(f"{name:{width}s}  {load_scenario(name).description}")
+        print(f"{name:{width}s}  {describe(name)}")
     return 0
 
 
@@ -247,8 +326,18 @@ def main(argv: list[str] | None = None) -> int:
             return _episode(args)
         if args.command == "eval":
             return _eval(args, argv)
+        if args.command == "benchmark":
+            return _benchmark(args, argv)
         if args.command == "scenarios":
             return _scenarios()
+        if args.command == "variants":
+            from jarvis_mj.variants import builtin_variants, load_variant
+
+            return _list(builtin_variants(), lambda n: load_variant(n).description)
+        if args.command == "splits":
+            from jarvis_mj.benchmark import builtin_splits, load_split
+
+            return _list(builtin_splits(), lambda n: load_split(n).description)
         return _bench(args.name)
     except JarvisError as exc:
         print(f"jarvis-mj: error: {exc}", file=sys.stderr)

@@ -13,6 +13,7 @@ stops. Readers count each episode once (:func:`record_key`; the last complete re
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import functools
 import json
@@ -32,6 +33,7 @@ from jarvis_mj.executors import check_executor, execute
 from jarvis_mj.scenario import load_scenario
 from jarvis_mj.scoring import OUTCOMES
 from jarvis_mj.sensors import DEFAULT_SENSING, SENSING_MODES
+from jarvis_mj.variants import DEFAULT_VARIANT, load_variant
 
 __all__ = [
     "ScenarioSummary",
@@ -41,6 +43,7 @@ __all__ = [
     "read_records",
     "record_key",
     "record_sensing",
+    "record_variant",
     "run_batch",
     "stop_on_signals",
     "summarize",
@@ -60,20 +63,25 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
 
 
 def _run_one(
-    job: tuple[str, int], record_failures: str | None = None, sensing: str = DEFAULT_SENSING
+    job: tuple[str, int],
+    record_failures: str | None = None,
+    sensing: str = DEFAULT_SENSING,
+    variant: str = DEFAULT_VARIANT,
 ) -> dict[str, Any]:
     scenario, seed = job
     from jarvis_mj.episode import run_episode
 
     try:
-        record = run_episode(scenario, seed, sensing=sensing).to_dict()
+        record = run_episode(scenario, seed, sensing=sensing, variant=variant).to_dict()
         if record_failures and not record["success"]:
-            # Same scenario + seed + sensing => the same episode: replay it, recorder on.
+            # Same scenario + seed + sensing + variant => the same episode: replay it, recorder
+            # on.
             from jarvis_mj.viz import Recorder
 
             safe = Path(scenario).stem.replace("/", "_")
-            path = Path(record_failures) / f"{safe}_seed{seed}.rrd"
-            run_episode(scenario, seed, Recorder(rrd_path=path), sensing=sensing)
+            tag = "" if variant == DEFAULT_VARIANT else f"_{Path(variant).stem}"
+            path = Path(record_failures) / f"{safe}{tag}_seed{seed}.rrd"
+            run_episode(scenario, seed, Recorder(rrd_path=path), sensing=sensing, variant=variant)
             record["rrd"] = str(path)
         return record
     except Exception as exc:  # a crash is a result to report, never a lost episode
@@ -81,6 +89,7 @@ def _run_one(
             "scenario": scenario,
             "seed": seed,
             "sensing": sensing,
+            "variant": variant,
             "outcome": "crash",
             "success": False,
             "reason": f"{type(exc).__name__}: {exc}",
@@ -93,15 +102,19 @@ def record_sensing(record: dict[str, Any]) -> str:
     return str(record.get("sensing", "full"))
 
 
+def record_variant(record: dict[str, Any]) -> str:
+    """The variant a record was measured with (records from before the field: ``ours``)."""
+    return str(record.get("variant", DEFAULT_VARIANT))
+
+
 def record_key(record: dict[str, Any]) -> tuple[Any, ...]:
     """What makes two records the same episode: the scenario as run (``_job``), the seed, the
-    sensing mode (``full`` for records from before the field) and the ``variant`` if any."""
-    variant = record.get("variant")
+    sensing mode (``full`` for records from before the field) and the variant (``ours``)."""
     return (
         record.get("_job", record.get("scenario")),
         record.get("seed"),
         record_sensing(record),
-        None if variant is None else json.dumps(variant, sort_keys=True),
+        record_variant(record),
     )
 
 
@@ -246,9 +259,11 @@ def batch_records(
     episodes: int,
     seed: int = 0,
     sensing: str = DEFAULT_SENSING,
+    variant: str = DEFAULT_VARIANT,
 ) -> list[dict[str, Any]]:
     """The records in ``json_path`` that finish episodes of this batch (what ``resume`` skips):
-    same scenario as run, a seed of the batch, same ``sensing``, not a crash."""
+    same scenario as run, a seed of the batch, same ``sensing`` and ``variant`` (its ``ref``),
+    not a crash."""
     keys = set(_jobs(scenarios, episodes, seed))
     return [
         r
@@ -256,6 +271,7 @@ def batch_records(
         if (r.get("_job"), r.get("seed")) in keys
         and r.get("outcome") != "crash"
         and record_sensing(r) == sensing
+        and record_variant(r) == variant
     ]
 
 
@@ -276,13 +292,15 @@ def run_batch(
     executor: str = "process",
     address: str | None = None,
     sensing: str = DEFAULT_SENSING,
+    variant: str = DEFAULT_VARIANT,
 ) -> list[dict[str, Any]]:
-    """Run ``episodes`` seeds (``seed``, ``seed + 1``, ...) of each scenario.
+    """Run ``episodes`` seeds (``seed``, ``seed + 1``, ...) of each scenario with one
+    ``variant`` of the robot (:mod:`jarvis_mj.variants`: a built-in name or a file path).
 
     Each finished episode is appended to ``json_path`` at once, whichever executor
     (``jarvis_mj.executors``: "process" pool or "ray") ran it. Returns all records of this
     batch (including those found in the file when resuming: only those of the same
-    ``sensing``, so a resumed batch is the batch that was asked for).
+    ``sensing`` and variant, so a resumed batch is the batch that was asked for).
 
     The file is locked for the whole batch (:class:`ConfigError` at once if another batch holds
     it), a torn last line is repaired before appending (said on stderr), and an exception
@@ -297,6 +315,7 @@ def run_batch(
     if workers < 1:
         raise ConfigError(f"--workers must be at least 1; got {workers}")
     check_executor(executor, address)
+    variant = load_variant(variant).ref  # fail fast on a bad name or file
     for s in scenarios:
         load_scenario(s)  # fail fast, naming the bad file or field
     json_path.parent.mkdir(parents=True, exist_ok=True)
@@ -308,7 +327,7 @@ def run_batch(
             repaired = _repair_tail(fd)
             if repaired is not None:
                 print(f"jarvis-mj: {json_path}: {repaired}", file=sys.stderr)
-            done = batch_records(json_path, scenarios, episodes, seed, sensing)
+            done = batch_records(json_path, scenarios, episodes, seed, sensing, variant)
         else:
             os.ftruncate(fd, 0)
         finished = {(r["_job"], r["seed"]) for r in done}
@@ -322,6 +341,7 @@ def run_batch(
             _run_one,
             record_failures=None if record_failures is None else str(record_failures),
             sensing=sensing,
+            variant=variant,
         )
         finished_jobs = execute(todo, run, workers, executor, address)
         try:
@@ -360,6 +380,10 @@ class ScenarioSummary:
     perception_p99_ms: float | None
     ik_p50_ms: float | None
     ik_p99_ms: float | None
+    back_offs: dict[str, int] = dataclasses.field(default_factory=dict)
+    """Times the controller entered BACK_OFF, by reason, over the scenario's episodes."""
+    left_handed: tuple[int, int] = (0, 0)
+    """(successes, episodes) of the left-handed people among them."""
 
 
 def _mean(xs: list[float]) -> float | None:
@@ -379,6 +403,11 @@ def summarize(records: list[dict[str, Any]]) -> list[ScenarioSummary]:
             counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
         tth = [r["time_to_handover_s"] for r in rs if r.get("time_to_handover_s") is not None]
         clear = [r["min_clearance_m"] for r in rs if r.get("min_clearance_m") is not None]
+        backs: dict[str, int] = {}
+        for r in rs:
+            for why, c in (r.get("back_offs") or {}).items():
+                backs[why] = backs.get(why, 0) + int(c)
+        lefts = [r for r in rs if r.get("handedness") == "left"]
 
         def pct(key: str, which: str, rs: list[dict[str, Any]] = rs) -> float | None:
             vals = [r[key][which] for r in rs if r.get(key) and r[key].get(which) is not None]
@@ -400,6 +429,8 @@ def summarize(records: list[dict[str, Any]]) -> list[ScenarioSummary]:
                 perception_p99_ms=pct("perception_ms", "p99"),
                 ik_p50_ms=pct("ik_ms", "p50"),
                 ik_p99_ms=pct("ik_ms", "p99"),
+                back_offs=dict(sorted(backs.items())),
+                left_handed=(sum(1 for r in lefts if r.get("success")), len(lefts)),
             )
         )
     return out
@@ -411,20 +442,26 @@ def _f(v: float | None, fmt: str) -> str:
 
 def format_table(summaries: list[ScenarioSummary]) -> str:
     """A Markdown table of the summaries."""
+    lefties = any(s.left_handed[1] for s in summaries)
     head = (
-        "| scenario | n | success | 95% CI | failures | time to handover [s] | "
-        "worst clearance [mm] | perception p50/p99 [ms] | IK p50/p99 [ms] |\n"
-        "|---|---:|---:|---|---|---:|---:|---:|---:|\n"
+        "| scenario | n | success | 95% CI | failures | back-offs | time to handover [s] | "
+        "worst clearance [mm] | perception p50/p99 [ms] | IK p50/p99 [ms] |"
+        + (" left-handed success |" if lefties else "")
+        + "\n|---|---:|---:|---|---|---|---:|---:|---:|---:|"
+        + ("---:|" if lefties else "")
+        + "\n"
     )
     rows = []
     for s in summaries:
         fails = ", ".join(f"{o} {c}" for o, c in s.outcomes.items() if o != "success") or "-"
+        backs = ", ".join(f"{why} {c}" for why, c in s.back_offs.items()) or "-"
         clear = None if s.worst_clearance_m is None else 1000 * s.worst_clearance_m
+        left = f" {s.left_handed[0]}/{s.left_handed[1]} |" if lefties else ""
         rows.append(
             f"| {s.scenario} | {s.n} | {100 * s.rate:.0f}% | "
-            f"{100 * s.ci95[0]:.0f}-{100 * s.ci95[1]:.0f}% | {fails} | "
+            f"{100 * s.ci95[0]:.0f}-{100 * s.ci95[1]:.0f}% | {fails} | {backs} | "
             f"{_f(s.mean_time_to_handover_s, '.2f')} | {_f(clear, '.0f')} | "
             f"{_f(s.perception_p50_ms, '.2f')}/{_f(s.perception_p99_ms, '.2f')} | "
-            f"{_f(s.ik_p50_ms, '.2f')}/{_f(s.ik_p99_ms, '.2f')} |"
+            f"{_f(s.ik_p50_ms, '.2f')}/{_f(s.ik_p99_ms, '.2f')} |{left}"
         )
     return head + "\n".join(rows)

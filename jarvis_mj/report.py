@@ -38,16 +38,20 @@ from jarvis_mj.scoring import OUTCOMES
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from jarvis_mj.benchmark import VariantSummary
+
 __all__ = [
     "PLOTS",
     "ScenarioComparison",
     "compare",
+    "fisher_p",
     "format_comparison",
     "plot_clearance",
     "plot_latency",
     "plot_outcomes",
     "plot_success_rate",
     "plot_time_to_handover",
+    "plot_variants",
     "require_matplotlib",
     "write_report",
 ]
@@ -131,6 +135,30 @@ def plot_success_rate(summaries: Sequence[ScenarioSummary]) -> Figure:
     ax.set_ylim(0, 105)
     ax.set_ylabel("success rate [%]")
     ax.set_title("Success rate (error bars: 95% Wilson interval)", fontsize=10)
+    ax.grid(axis="y", alpha=0.3)
+    return fig
+
+
+def plot_variants(summaries: Sequence[VariantSummary]) -> Figure:
+    """One bar per benchmark variant: success rate [%] with its 95% Wilson interval; the bar
+    label carries the count and Fisher's p against ``ours``."""
+    fig = _figure(_width(len(summaries)), 3.8)
+    ax = fig.add_subplot()
+    x = list(range(len(summaries)))
+    rates = [100 * s.rate for s in summaries]
+    lo = [100 * (s.rate - s.ci95[0]) for s in summaries]
+    hi = [100 * (s.ci95[1] - s.rate) for s in summaries]
+    colors = ["#3a9d5d" if s.p_vs_ours is None else "#4a7ab5" for s in summaries]
+    ax.bar(x, rates, yerr=[lo, hi], capsize=6, color=colors, ecolor="black")
+    labels = [
+        f"{s.variant}\n{s.successes}/{s.n}"
+        + ("" if s.p_vs_ours is None else f"\np={s.p_vs_ours:.2g}")
+        for s in summaries
+    ]
+    ax.set_xticks(x, labels, rotation=20, ha="right")
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("success rate [%]")
+    ax.set_title("Success by variant (error bars: 95% Wilson interval)", fontsize=10)
     ax.grid(axis="y", alpha=0.3)
     return fig
 
@@ -279,7 +307,8 @@ class ScenarioComparison:
     ik_p99_delta_ms: float | None = None
 
 
-def _fisher_p(k1: int, n1: int, k2: int, n2: int) -> float:
+def fisher_p(k1: int, n1: int, k2: int, n2: int) -> float:
+    """Two-sided Fisher exact test of k1/n1 against k2/n2 successes."""
     from scipy.stats import fisher_exact
 
     return float(fisher_exact([[k1, n1 - k1], [k2, n2 - k2]]).pvalue)
@@ -310,7 +339,7 @@ def compare(
                 ScenarioComparison(name, o, n, "only in new" if o is None else "only in old")
             )
             continue
-        p = _fisher_p(n.successes, n.n, o.successes, o.n)
+        p = fisher_p(n.successes, n.n, o.successes, o.n)
         diff = n.rate - o.rate
         if p < alpha:
             verdict = "better" if diff > 0 else "worse"

@@ -27,6 +27,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from jarvis_mj.safety import SafetyMonitor
 from jarvis_mj.scenario import EpisodeSpec
 from jarvis_mj.world import World
 from perception import PerceptionConfig, Plane, grasp_query_point
@@ -69,6 +70,18 @@ class EpisodeResult:
     faults_injected: dict[str, int] = field(default_factory=dict)
     cycles: int = 0
     sensing: str = "full"
+    variant: str = "ours"
+    back_offs: dict[str, int] = field(default_factory=dict)  # {reason: times entered}
+    # Ground-truth safety figures (jarvis_mj.safety); None when the robot never came close.
+    peak_speed_within_10cm_m_s: float | None = None
+    peak_speed_within_30cm_m_s: float | None = None
+    peak_contact_force_n: float | None = None
+    handedness: str = "right"  # the person (jarvis_mj.scene.HumanConfig)
+    stature_m: float | None = None  # None: the default person
+    # The camera pose the robot ended with (its calibration, corrected by the camera check)
+    # against the true one: rotation [deg] and translation [mm]; None without a camera check.
+    camera_error_deg: float | None = None
+    camera_error_mm: float | None = None
 
     WALL_CLOCK_FIELDS = ("perception_ms", "ik_ms", "wall_s")
 
@@ -124,6 +137,8 @@ class Scorer:
         self.hold_drift = 0.0
         self.phase = Phase.WAIT
         self.cycles = 0
+        self.back_offs: dict[str, int] = {}
+        self.safety = SafetyMonitor(world)
         self._fromto = np.zeros(6)
 
     # -- ground truth ----------------------------------------------------------------------
@@ -171,6 +186,7 @@ class Scorer:
         c = w.contacts
         if c.robot_human is not None:
             a, b = c.robot_human
+            self.safety.on_contact()
             self._end("hand_contact", f"robot touched {a} / {b}")
             return f"CONTACT robot-human: {a} / {b}"
         if self.spec.expect == "keep":
@@ -216,9 +232,13 @@ class Scorer:
                 self.grasp_error = float(
                     np.linalg.norm(self.d.site_xpos[self.world.pinch] - self.ideal_tcp())
                 )
+        if command.phase is Phase.BACK_OFF and self.phase is not Phase.BACK_OFF:
+            why = str(command.reason) or "unknown"
+            self.back_offs[why] = self.back_offs.get(why, 0) + 1
         self.phase = command.phase
         self.clearance_m = self._clearance()  # this cycle's, for observers too
         self.min_clearance = min(self.min_clearance, self.clearance_m)
+        self.safety.on_cycle(self.clearance_m)
 
     def finish(
         self,
@@ -227,6 +247,7 @@ class Scorer:
         wall_s: float,
         faults_injected: dict[str, int],
         sensing: str = "full",
+        camera_estimate: np.ndarray | None = None,
     ) -> EpisodeResult:
         """The episode's record; an episode still running at the time limit is judged now."""
         released_at = self.world.released_at
@@ -261,4 +282,21 @@ class Scorer:
             faults_injected=dict(faults_injected),
             cycles=self.cycles,
             sensing=sensing,
+            handedness=self.spec.scene.human.handedness,
+            stature_m=self.spec.scene.human.stature_m,
+            variant=self.spec.variant,
+            back_offs=dict(sorted(self.back_offs.items())),
+            **self.safety.figures(),
+            **self._camera_error(camera_estimate),
         )
+
+    def _camera_error(self, estimate: np.ndarray | None) -> dict[str, float | None]:
+        """The robot's final camera pose (4, 4, optical frame) against the true camera."""
+        if estimate is None:
+            return {"camera_error_deg": None, "camera_error_mm": None}
+        cam = self.m.camera(self.world.names.camera).id
+        true_rot = self.d.cam_xmat[cam].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
+        rel = np.asarray(estimate)[:3, :3].T @ true_rot
+        cos = min(1.0, max(-1.0, (float(np.trace(rel)) - 1.0) / 2.0))
+        dist = float(np.linalg.norm(np.asarray(estimate)[:3, 3] - self.d.cam_xpos[cam]))
+        return {"camera_error_deg": math.degrees(math.acos(cos)), "camera_error_mm": dist * 1e3}

@@ -1,0 +1,353 @@
+"""The handover benchmark: fixed splits, named variants, one table per variant.
+
+A split (``jarvis_mj/splits/*.toml``) fixes the protocol's episodes: a list of built-in
+scenarios, the first seed and the number of seeds per scenario, and the sensing mode. Every
+variant (:mod:`jarvis_mj.variants`) runs the same episodes, so each departure from the paper is
+measured against ``ours`` on the same people, boards and noise. ``docs/benchmark.md`` is the
+protocol (time limits, the release rule, the outcomes after HandoverSim, the safety figures).
+
+:func:`run_benchmark` reuses the batch evaluation (:func:`jarvis_mj.evaluate.run_batch`: a
+process pool or Ray, a progress bar, each record written as it finishes, ``resume``), one
+JSON-lines file per variant in the output folder, then writes ``benchmark.md``,
+``summary.json`` and the plots next to them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+import tomllib
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from jarvis_mj.errors import ConfigError
+from jarvis_mj.evaluate import run_batch, wilson_interval
+from jarvis_mj.scenario import builtin_names
+from jarvis_mj.sensors import DEFAULT_SENSING, SENSING_MODES
+from jarvis_mj.variants import DEFAULT_VARIANT, Variant, builtin_variants, load_variant
+
+__all__ = [
+    "DEFAULT_SPLIT",
+    "Split",
+    "VariantSummary",
+    "builtin_splits",
+    "format_benchmark",
+    "iso_limits",
+    "load_split",
+    "run_benchmark",
+    "summarize_variant",
+]
+
+DEFAULT_SPLIT = "standard"
+_SPLIT_KEYS = {"name", "description", "scenarios", "seed", "episodes", "sensing"}
+
+
+@dataclass(frozen=True)
+class Split:
+    """A fixed set of episodes: each scenario with seeds ``seed`` .. ``seed + episodes - 1``."""
+
+    name: str
+    description: str
+    scenarios: tuple[str, ...]
+    seed: int
+    episodes: int
+    sensing: str = DEFAULT_SENSING
+
+    @property
+    def size(self) -> int:
+        """Episodes per variant."""
+        return len(self.scenarios) * self.episodes
+
+
+def builtin_splits() -> list[str]:
+    """Names of the splits shipped in ``jarvis_mj/splits``."""
+    files = resources.files("jarvis_mj") / "splits"
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def load_split(name: str) -> Split:
+    """A built-in split by name, validated (its scenarios must be built-ins).
+
+    Raises:
+        ConfigError: an unknown name (the built-ins are listed) or a malformed split file.
+    """
+    names = builtin_splits()
+    if name not in names:
+        raise ConfigError(f"unknown split {name!r}; built-in splits: {', '.join(names)}")
+    source = f"<builtin split {name}>"
+    table = tomllib.loads((resources.files("jarvis_mj") / "splits" / f"{name}.toml").read_text())
+    unknown = sorted(set(table) - _SPLIT_KEYS)
+    if unknown:
+        raise ConfigError(f"{source}: unknown key {unknown[0]!r}; accepted: {sorted(_SPLIT_KEYS)}")
+    scenarios = table.get("scenarios")
+    known = builtin_names()
+    if not isinstance(scenarios, list) or not scenarios or not all(s in known for s in scenarios):
+        raise ConfigError(f"{source}: scenarios must be a list of built-in scenarios: {known}")
+    for key in ("seed", "episodes"):
+        v = table.get(key)
+        if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "seed" else 1):
+            raise ConfigError(f"{source}: {key} must be a non-negative integer; got {v!r}")
+    sensing = table.get("sensing", DEFAULT_SENSING)
+    if sensing not in SENSING_MODES:
+        raise ConfigError(f"{source}: sensing must be one of {list(SENSING_MODES)}")
+    return Split(
+        name=table.get("name", name),
+        description=str(table.get("description", "")),
+        scenarios=tuple(scenarios),
+        seed=table["seed"],
+        episodes=table["episodes"],
+        sensing=sensing,
+    )
+
+
+@dataclass(frozen=True)
+class VariantSummary:
+    """One variant over a split: HandoverSim's columns, ours, and the safety figures.
+
+    Rates are fractions of the split's episodes; ``p_vs_ours`` is Fisher's exact test (two
+    sided) of its successes against ``ours`` on the same episodes (None for ``ours``).
+    """
+
+    variant: str
+    departs: str
+    n: int
+    successes: int
+    rate: float
+    ci95: tuple[float, float]
+    outcomes: dict[str, int]
+    mean_time_to_handover_s: float | None
+    median_clearance_m: float | None
+    worst_clearance_m: float | None
+    median_grasp_error_m: float | None
+    peak_speed_within_10cm_m_s: float | None
+    peak_speed_within_30cm_m_s: float | None
+    peak_contact_force_n: float | None
+    back_offs: dict[str, int]
+    p_vs_ours: float | None
+    per_scenario: dict[str, tuple[int, int]] = field(default_factory=dict)
+    """Scenario -> (successes, episodes)."""
+
+
+def _values(records: Sequence[dict[str, Any]], key: str) -> list[float]:
+    vals = [r.get(key) for r in records]
+    return [float(v) for v in vals if isinstance(v, int | float) and math.isfinite(v)]
+
+
+def summarize_variant(
+    variant: Variant,
+    records: Sequence[dict[str, Any]],
+    ours: Sequence[dict[str, Any]] | None = None,
+) -> VariantSummary:
+    """The summary of one variant's records (and its test against ``ours``' records)."""
+    from jarvis_mj.report import fisher_p
+
+    n = len(records)
+    k = sum(1 for r in records if r.get("success"))
+    outcomes: dict[str, int] = {}
+    per: dict[str, tuple[int, int]] = {}
+    backs: dict[str, int] = {}
+    for r in records:
+        outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+        job = str(r.get("_job", r.get("scenario")))
+        s, m = per.get(job, (0, 0))
+        per[job] = (s + bool(r.get("success")), m + 1)
+        for why, c in (r.get("back_offs") or {}).items():
+            backs[why] = backs.get(why, 0) + int(c)
+    handovers = [r for r in records if r.get("success") and r.get("expect") == "handover"]
+    tth = _values(handovers, "time_to_handover_s")
+    clear = _values(records, "min_clearance_m")
+    grasp = _values(records, "grasp_error_m")
+
+    def peak(key: str) -> float | None:
+        vals = _values(records, key)
+        return max(vals) if vals else None
+
+    p = None
+    if ours is not None and variant.ref != DEFAULT_VARIANT:
+        k0 = sum(1 for r in ours if r.get("success"))
+        p = fisher_p(k, n, k0, len(ours))
+    return VariantSummary(
+        variant=variant.name,
+        departs=variant.departs,
+        n=n,
+        successes=k,
+        rate=k / n if n else 0.0,
+        ci95=wilson_interval(k, n),
+        outcomes=dict(sorted(outcomes.items())),
+        mean_time_to_handover_s=statistics.fmean(tth) if tth else None,
+        median_clearance_m=statistics.median(clear) if clear else None,
+        worst_clearance_m=min(clear) if clear else None,
+        median_grasp_error_m=statistics.median(grasp) if grasp else None,
+        peak_speed_within_10cm_m_s=peak("peak_speed_within_10cm_m_s"),
+        peak_speed_within_30cm_m_s=peak("peak_speed_within_30cm_m_s"),
+        peak_contact_force_n=peak("peak_contact_force_n"),
+        back_offs=dict(sorted(backs.items())),
+        p_vs_ours=p,
+        per_scenario=per,
+    )
+
+
+def _pct(count: int, n: int) -> str:
+    return f"{100 * count / n:.0f}%" if n else "-"
+
+
+def _num(v: float | None, scale: float, fmt: str) -> str:
+    return "-" if v is None else format(scale * v, fmt)
+
+
+def format_benchmark(split: Split, summaries: Sequence[VariantSummary]) -> str:
+    """The benchmark's Markdown tables: results (HandoverSim's columns, then ours), safety,
+    success per scenario, back-offs."""
+    lines = [
+        f"Split `{split.name}`: {', '.join(split.scenarios)}; seeds {split.seed}-"
+        f"{split.seed + split.episodes - 1} ({split.episodes} per scenario, {split.size} "
+        f"episodes per variant), {split.sensing} sensing.",
+        "",
+        "| variant | departs | n | success | 95% CI | p vs ours | hand contact | drop | "
+        "timeout | mean time to handover [s] | took withheld | median / worst clearance [mm] | "
+        "median grasp error [mm] |",
+        "|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for s in summaries:
+        o = s.outcomes
+        p = "-" if s.p_vs_ours is None else f"{s.p_vs_ours:.2g}"
+        lines.append(
+            f"| {s.variant} | {s.departs or '-'} | {s.n} | {_pct(s.successes, s.n)} | "
+            f"{100 * s.ci95[0]:.0f}-{100 * s.ci95[1]:.0f}% | {p} | "
+            f"{_pct(o.get('hand_contact', 0), s.n)} | {_pct(o.get('drop', 0), s.n)} | "
+            f"{_pct(o.get('timeout', 0), s.n)} | {_num(s.mean_time_to_handover_s, 1, '.2f')} | "
+            f"{_pct(o.get('took_withheld', 0), s.n)} | "
+            f"{_num(s.median_clearance_m, 1e3, '.0f')} / {_num(s.worst_clearance_m, 1e3, '.0f')} | "
+            f"{_num(s.median_grasp_error_m, 1e3, '.1f')} |"
+        )
+    crashes = sum(s.outcomes.get("crash", 0) for s in summaries)
+    if crashes:
+        lines += ["", f"**{crashes} crash records** (see the JSON lines)."]
+    lines += [
+        "",
+        "Safety, from ground truth (largest over the split's episodes; see docs/benchmark.md "
+        "for the ISO/TS 15066 limits):",
+        "",
+        "| variant | peak speed within 10 cm [m/s] | peak speed within 30 cm [m/s] | "
+        "peak contact force [N] |",
+        "|---|---:|---:|---:|",
+    ]
+    for s in summaries:
+        lines.append(
+            f"| {s.variant} | {_num(s.peak_speed_within_10cm_m_s, 1, '.2f')} | "
+            f"{_num(s.peak_speed_within_30cm_m_s, 1, '.2f')} | "
+            f"{_num(s.peak_contact_force_n, 1, '.0f')} |"
+        )
+    lines += [
+        "",
+        "Success per scenario:",
+        "",
+        "| variant | " + " | ".join(split.scenarios) + " |",
+        "|---|" + "---:|" * len(split.scenarios),
+    ]
+    for s in summaries:
+        cells = []
+        for sc in split.scenarios:
+            k, n = s.per_scenario.get(sc, (0, 0))
+            cells.append(f"{k}/{n}")
+        lines.append(f"| {s.variant} | " + " | ".join(cells) + " |")
+    lines += ["", "Back-offs by reason (times entered, all episodes):", ""]
+    lines += ["| variant | back-offs |", "|---|---|"]
+    for s in summaries:
+        b = ", ".join(f"{k} {v}" for k, v in s.back_offs.items()) or "-"
+        lines.append(f"| {s.variant} | {b} |")
+    return "\n".join(lines) + "\n"
+
+
+def iso_limits() -> str:
+    """The ISO/TS 15066 limits table for the cell's robot (its effective mass from the model's
+    link masses, the gripper and a default board as payload)."""
+    from jarvis_mj.safety import iso_limits_table, robot_effective_mass_kg
+    from jarvis_mj.scene import SceneConfig, SceneNames, build_physics
+
+    names = SceneNames()
+    model = build_physics(SceneConfig()).compile()
+    mass = robot_effective_mass_kg(
+        model, names.robot_prefix, f"{names.robot_prefix}gripper/", (names.board_body,)
+    )
+    return iso_limits_table(mass)
+
+
+def run_benchmark(
+    split: Split | str,
+    variants: Sequence[Variant | str] | None,
+    out_dir: Path,
+    workers: int | None = None,
+    executor: str = "process",
+    address: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    plots: bool = True,
+) -> list[VariantSummary]:
+    """Run every variant on the split's episodes; write ``out_dir/<variant>.jsonl`` (as each
+    episode finishes), ``benchmark.md``, ``summary.json`` and, with ``plots``, the PNGs.
+
+    ``variants`` defaults to every built-in; ``ours`` always runs (first), since every other
+    variant is tested against it.
+
+    Raises:
+        ConfigError: an unknown split or variant (naming what is accepted), two variants of the
+            same name, a results file another batch holds.
+    """
+    split = load_split(split) if isinstance(split, str) else split
+    chosen = [load_variant(v) for v in (variants or builtin_variants())]
+    if all(v.ref != DEFAULT_VARIANT for v in chosen):
+        chosen.insert(0, load_variant(DEFAULT_VARIANT))
+    chosen.sort(key=lambda v: v.ref != DEFAULT_VARIANT)  # ours first, the order kept otherwise
+    seen: set[str] = set()
+    for v in chosen:
+        if v.name in seen:
+            raise ConfigError(f"two variants are named {v.name!r}: each needs its own name")
+        seen.add(v.name)
+    if plots:
+        from jarvis_mj.report import require_matplotlib
+
+        require_matplotlib()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    by_variant: dict[str, list[dict[str, Any]]] = {}
+    for v in chosen:
+        if progress:
+            print(f"variant {v.name}: {split.size} episodes -> {out_dir / f'{v.name}.jsonl'}")
+        by_variant[v.name] = run_batch(
+            list(split.scenarios),
+            split.episodes,
+            out_dir / f"{v.name}.jsonl",
+            workers=workers,
+            seed=split.seed,
+            resume=resume,
+            progress=progress,
+            executor=executor,
+            address=address,
+            sensing=split.sensing,
+            variant=v.ref,
+        )
+    ours = by_variant[chosen[0].name]
+    summaries = [summarize_variant(v, by_variant[v.name], ours) for v in chosen]
+    (out_dir / "benchmark.md").write_text(
+        f"# Benchmark: split `{split.name}`\n\n{split.description}\n\n"
+        + format_benchmark(split, summaries)
+        + "\nISO/TS 15066:2016 limits (Annex A; see docs/benchmark.md):\n\n"
+        + iso_limits()
+    )
+    (out_dir / "summary.json").write_text(
+        json.dumps(
+            {"split": asdict(split), "variants": [asdict(s) for s in summaries]},
+            indent=2,
+            sort_keys=True,
+        )
+        + "\n"
+    )
+    if plots:
+        from jarvis_mj.report import plot_variants
+
+        plot_variants(summaries).savefig(out_dir / "success_by_variant.png", dpi=110)
+    return summaries
