@@ -39,6 +39,12 @@ REOPEN_MARGIN_RAD = 0.05
 # A withdrawal moves the hand and the board's edge this many times withdraw_distance_m away
 # (the person pulls back ~0.2 m; a drifting hand sways a few cm and is followed).
 HAND_WITHDRAW_FACTOR = 2.0
+# The board's person-side edge, for its speed, is this percentile of the board points along
+# the grasp axis: robust to single noisy returns, still on the side the gripper cannot hide.
+EDGE_PERCENTILE = 5.0
+# The window of the board's speed [s]: a slope's noise falls as its window^1.5, and a reach
+# (0.5-1.2 m/s peaks) still shows within it; 0.3 s let heavy depth noise read as 0.25 m/s.
+MOTION_WINDOW_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -92,7 +98,7 @@ class _Seen:
     offer_track: collections.deque[tuple[float, np.ndarray]] = field(
         default_factory=collections.deque
     )
-    # The board's motion over the last offer_settle_s (its speed: board_speed_m_s): per cycle
+    # The board's motion over the last MOTION_WINDOW_S (its speed: board_speed_m_s): per cycle
     # its person-side edge along the grasp z (relative to ``motion_ref``) and its centroid.
     motion_track: collections.deque[tuple[float, float, np.ndarray]] = field(
         default_factory=collections.deque
@@ -235,23 +241,24 @@ class HandoffMachine:
         centroid = seen.board.mean(axis=0)
         if seen.motion_ref is None or not track:
             seen.motion_ref = centroid
-        # Relative to a point near the board, so the slow turn of the axis adds no motion.
-        edge = float(np.min((seen.board - seen.motion_ref) @ axis))
+        # Relative to a point near the board, so the slow turn of the axis adds no motion; a
+        # low percentile, not the minimum, so one noisy depth return does not move the edge.
+        edge = float(np.percentile((seen.board - seen.motion_ref) @ axis, EDGE_PERCENTILE))
         track.append((t, edge, centroid))
-        while track and track[0][0] < t - self.config.offer_settle_s:
+        while track and track[0][0] < t - MOTION_WINDOW_S:
             track.popleft()
 
     def board_speed_m_s(self) -> float:
         """Speed of the perceived board [m/s], least-squares slopes over the last
-        ``offer_settle_s``: along the grasp z, of its person-side edge (the gripper, coming
+        ``MOTION_WINDOW_S``: along the grasp z, of its person-side edge (the gripper, coming
         from the robot's side, hides only the other one); across it, of its centroid (which
         the gripper's occlusion shifts along z). The depth image's board is steadier than the
         tracked hand, whose jitter a person's reach cannot be told from. 0 until the track
         spans most of that window."""
-        track, cfg, axis = self.seen.motion_track, self.config, self._motion_axis()
+        track, axis = self.seen.motion_track, self._motion_axis()
         if axis is None or len(track) < 3:
             return 0.0
-        if track[-1][0] - track[0][0] < SETTLE_SPAN_FRACTION * cfg.offer_settle_s:
+        if track[-1][0] - track[0][0] < SETTLE_SPAN_FRACTION * MOTION_WINDOW_S:
             return 0.0
         ts = np.array([s[0] for s in track])
         dt = ts - ts.mean()

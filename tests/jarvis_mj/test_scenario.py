@@ -21,6 +21,11 @@ REQUIRED = {
     "withdraw",
     "no_release",
     "random",
+    "steep",
+    "people",
+    "cameras",
+    "low_offer",
+    "drift_approach",
 }
 
 
