@@ -93,6 +93,7 @@ class _Seen:
     board: np.ndarray | None = None  # this cycle's board points (N, 3), world [m]
     edge_m: float | None = None  # this cycle's person-side board edge along the latched z [m]
     last_offer_t: float = -math.inf
+    last_board_t: float = -math.inf  # perception last saw a board offered (status OK)
     last_skeleton_t: float = -math.inf
     last_hand_t: float = -math.inf
     offer_track: collections.deque[tuple[float, np.ndarray]] = field(
@@ -185,6 +186,8 @@ class HandoffMachine:
             self._track_motion(t)
             if self.target.latched and self.phase in (Phase.APPROACH, Phase.GRASP):
                 self._follow_hand(result)
+            if result.ok:
+                seen.last_board_t = t
             if result.ok and result.grasp is not None:
                 seen.offer, seen.last_offer_t = result.grasp, t
                 self.target.update(result.grasp.position, result.grasp.rotation, cfg.dt_s)
@@ -192,10 +195,13 @@ class HandoffMachine:
                 track.append((t, np.array(result.grasp.position)))
                 while track and track[0][0] < t - cfg.offer_settle_s:
                     track.popleft()
-        if t - seen.last_offer_t > cfg.perception_timeout_s:
+        if t - seen.last_board_t > cfg.perception_timeout_s:
+            # The person took the board back (perception lost it): a later offer is new. A
+            # grasp the controller holds back (the grasp set while the gripper is at the board)
+            # is no such loss.
             self.attempts.rejected = None
-            if not self.target.latched:
-                self.target.reset()
+        if t - seen.last_offer_t > cfg.perception_timeout_s and not self.target.latched:
+            self.target.reset()
 
     def _person_edge(self, board: np.ndarray | None) -> float | None:
         """The board's person-side edge along the latched grasp z [m]: the least projection of
