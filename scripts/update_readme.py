@@ -1,10 +1,11 @@
 """Regenerate the README's measured figures from real runs (never typed by hand).
 
-    python scripts/update_readme.py [--episodes N] [--fault-episodes M] [--skip-eval]
+    python scripts/update_readme.py [--episodes N] [--full-episodes K] [--fault-episodes M]
+                                    [--skip-eval]
 
 Runs ``jarvis-mj eval`` over the built-in scenarios in both sensing modes (JSON lines in
 out/readme_eval.jsonl for ``--sensing window``, out/readme_eval_full.jsonl for ``--sensing
-full``; same seeds) and the fault suite (out/readme_faults.jsonl), then writes the success
+full``; the first K of the same seeds, default all N) and the fault suite (out/readme_faults.jsonl), then writes the success
 table, the window-vs-full comparison (Fisher's exact test per scenario, ``jarvis_mj.report``),
 the fault table and the numbers in bench/results/*.json between the README's
 ``<!-- figures:begin -->`` and ``<!-- figures:end -->`` markers.
@@ -22,7 +23,8 @@ from typing import NoReturn
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = [
     "nominal", "tilted", "boards", "drift", "noisy_skeleton", "noisy_depth",
-    "withhold", "withdraw", "no_release",
+    "withhold", "withdraw", "no_release", "steep", "people", "cameras", "low_offer",
+    "drift_approach",
 ]  # fmt: skip
 
 
@@ -34,9 +36,11 @@ def _fail(why: str, path: Path) -> NoReturn:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--full-episodes", type=int, help="seeds of the full-render comparison")
     ap.add_argument("--fault-episodes", type=int, default=24)
     ap.add_argument("--skip-eval", action="store_true")
     args = ap.parse_args()
+    n_full = args.episodes if args.full_episodes is None else args.full_episodes
     jsonl = ROOT / "out" / "readme_eval.jsonl"
     full_jsonl = ROOT / "out" / "readme_eval_full.jsonl"
     faults_jsonl = ROOT / "out" / "readme_faults.jsonl"
@@ -44,8 +48,8 @@ def main() -> None:
         # Never build the README from an earlier run's lines: start from empty files.
         for path in (jsonl, full_jsonl, faults_jsonl):
             path.unlink(missing_ok=True)
-        for sensing, path in (("window", jsonl), ("full", full_jsonl)):
-            cmd = [sys.executable, "-m", "jarvis_mj", "eval", "--episodes", str(args.episodes)]
+        for sensing, path, n in (("window", jsonl, args.episodes), ("full", full_jsonl, n_full)):
+            cmd = [sys.executable, "-m", "jarvis_mj", "eval", "--episodes", str(n)]
             for s in SCENARIOS:
                 cmd += ["--scenario", s]
             cmd += ["--json", str(path), "--workers", "2", "--seed", "5000", "--no-progress"]
@@ -70,8 +74,8 @@ def main() -> None:
     full = read_records(full_jsonl)
     faults = read_records(faults_jsonl)
     if not args.skip_eval:
-        expected = args.episodes * len(SCENARIOS)
-        for got, path in ((records, jsonl), (full, full_jsonl)):
+        for got, path, n in ((records, jsonl, args.episodes), (full, full_jsonl, n_full)):
+            expected = n * len(SCENARIOS)
             if len(got) != expected:
                 _fail(f"{len(got)} episode records, expected {expected}", path)
         if len(faults) != args.fault_episodes:
@@ -84,6 +88,8 @@ def main() -> None:
     from jarvis_mj import report
 
     n_per = len(records) // len(SCENARIOS)
+    full_seeds = {(r["_job"], r["seed"]) for r in full}
+    same_seeds = [r for r in records if (r["_job"], r["seed"]) in full_seeds]
     parts = [
         f"Success rates from `jarvis-mj eval --sensing window` ({n_per} seeded episodes per "
         f"scenario, seeds from 5000; {len(records)} episodes in `out/readme_eval.jsonl`):",
@@ -91,10 +97,11 @@ def main() -> None:
         format_table(summarize(records)),
         "",
         "Window sensing against the full render, same scenarios and seeds (`--sensing full`, "
-        f"{len(full)} episodes in `out/readme_eval_full.jsonl`; old = full, new = window; "
-        "Fisher's exact test per scenario):",
+        f"{len(full)} episodes in `out/readme_eval_full.jsonl`, {len(full) // len(SCENARIOS)} "
+        "per scenario; old = full, new = window on the same seeds; Fisher's exact test per "
+        "scenario):",
         "",
-        report.format_comparison(report.compare(full, records)),
+        report.format_comparison(report.compare(full, same_seeds)),
         "",
         f"Robustness: `jarvis-mj eval --scenario faults --episodes {args.fault_episodes} "
         "--seed 0` (goals: hand contacts 0, crashes 0):",

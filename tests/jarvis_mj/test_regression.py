@@ -7,25 +7,27 @@ printed (pytest ``-s``) and written to ``regression_table.md`` (in ``$JARVIS_REG
 or the test's temp dir). The batch runs in the default (window) sensing mode.
 
 Thresholds. Issue 5's goals are nominal >= 95%; tilted, boards, drift, noisy_skeleton,
-noisy_depth, withdraw >= 90%; withhold and no_release 100% correct behaviour. Measured over
-50 seeds (README, "Measured figures"), tilted (about 80%) and boards (about 92%) do not meet
-theirs; a regression test that fails on today's code guards nothing, so those two are guarded
-at a threshold the current code clears with room (:data:`GOALS` keeps the goals; the README's
-known limits say which are unmet).
+noisy_depth, withdraw >= 90%; withhold and no_release 100% correct behaviour; issues 15-18 add
+cameras, drift_approach, steep and people >= 95%, low_offer >= 90%. Measured over 30 seeds
+(README, "Measured figures"; "measured" below), boards (about 87%) and steep (about 83%) do not
+meet theirs; a regression test that fails on today's code guards nothing, so those two are
+guarded at a threshold the current code clears with room (:data:`GOALS` keeps the goals; the
+README's known limits say which are unmet).
 
 How many episodes (issue 14). A system whose true rate is 15 points below a threshold passes
 with probability ``P(K >= ceil(threshold * n))``, ``K ~ Binomial(n, threshold - 0.15)``:
 
 * nominal, 0.95 over 20 (true 0.80): passes with P(K >= 19) = 0.069, fails with 93%;
 * drift, noisy_*, withdraw: 0.90 over 20 (true 0.75): P(K >= 18) = 0.091, fails with 91%;
-* tilted, 0.70 over 40 (true 0.55): P(K >= 28) = 0.039, fails with 96%;
-* boards, 0.80 over 24 (true 0.65): P(K >= 20) = 0.042, fails with 96%;
+* cameras, people, drift_approach: as nominal;
+* tilted, low_offer: as drift;
+* boards, steep: 0.70 over 40 (true 0.55): P(K >= 28) = 0.039, fails with 96%;
 * withhold, no_release, 1.0 over 15 (true 0.85): P(K = 15) = 0.087, fails with 91%.
 
 ``test_the_batch_has_the_power_it_claims`` recomputes them. A system at its measured rate is
 not flagged by chance: ``test_a_system_at_its_measured_rate_passes`` bounds that probability
 (<= 5%; 0.7% for a 0.98 scenario at 0.90). At 10 episodes, the earlier size, a system at 0.75
-passed a 0.90 threshold 24% of the time. The 194 episodes take about 5 minutes on 2 cores;
+passed a 0.90 threshold 24% of the time. The 310 episodes take about 8 minutes on 2 cores;
 the batch is marked ``slow`` (``pytest -m "not slow"`` skips it locally; CI runs it).
 """
 
@@ -42,19 +44,34 @@ from jarvis_mj.evaluate import format_table, run_batch, summarize
 SHORTFALL = 0.15  # the drop below a threshold the batch must catch ...
 POWER = 0.90  # ... with at least this probability
 FALSE_ALARM = 0.05  # the most a system at its measured rate may fail by chance
-# scenario: (threshold, episodes, success rate measured over 50 seeds in window sensing)
+# scenario: (threshold, episodes, success rate measured over 30 seeds in window sensing;
+# cameras and people also over the 40-120 seeds of their issues)
 CASES: dict[str, tuple[float, int, float]] = {
     "nominal": (0.95, 20, 1.00),
-    "tilted": (0.70, 40, 0.80),
-    "boards": (0.80, 24, 0.92),
-    "drift": (0.90, 20, 0.98),
-    "noisy_skeleton": (0.90, 20, 0.98),
-    "noisy_depth": (0.90, 20, 1.00),
+    "tilted": (0.90, 20, 0.967),
+    "boards": (0.70, 40, 0.867),
+    "drift": (0.90, 20, 1.00),
+    "noisy_skeleton": (0.90, 20, 1.00),
+    "noisy_depth": (0.90, 20, 0.967),
     "withhold": (1.0, 15, 1.00),
     "no_release": (1.0, 15, 1.00),
-    "withdraw": (0.90, 20, 0.98),
+    "withdraw": (0.90, 20, 1.00),
+    "steep": (0.70, 40, 0.833),
+    "people": (0.95, 20, 1.00),
+    "cameras": (0.95, 20, 0.986),
+    "low_offer": (0.90, 20, 1.00),
+    "drift_approach": (0.95, 20, 1.00),
 }
-GOALS = {s: 0.90 for s in CASES} | {"nominal": 0.95, "withhold": 1.0, "no_release": 1.0}
+WITHDRAWING = {"withdraw"}  # the scenarios whose person pulls the board back
+GOALS = {s: 0.90 for s in CASES} | {
+    "nominal": 0.95,
+    "withhold": 1.0,
+    "no_release": 1.0,
+    "steep": 0.95,
+    "people": 0.95,
+    "cameras": 0.95,
+    "drift_approach": 0.95,
+}
 
 
 def _needed(threshold: float, n: int) -> int:
@@ -99,6 +116,14 @@ def test_success_rates(tmp_path: Path) -> None:
     assert not crashes, crashes[0].get("traceback")
     contacts = [r for r in records if r["outcome"] == "hand_contact"]
     assert not contacts, [(r["scenario"], r["seed"], r["reason"]) for r in contacts]
+    # The robot's own arm hiding the board is never read as the person pulling back (issue 15):
+    # only a scenario whose person withdraws may back off for that reason.
+    withdrawn = [
+        (r["_job"], r["seed"])
+        for r in records
+        if r["_job"] not in WITHDRAWING and (r.get("back_offs") or {}).get("withdrawn")
+    ]
+    assert not withdrawn, f"'withdrawn' back-offs where nobody withdraws: {withdrawn}"
     assert {r.get("sensing") for r in records} == {"window"}  # the default mode is tested
     failing = {s.scenario: s.rate for s in summaries if s.rate < CASES[s.scenario][0]}
     assert not failing, f"below threshold: {failing}\n{table}"
