@@ -39,6 +39,12 @@ def main() -> None:
     ap.add_argument("--full-episodes", type=int, help="seeds of the full-render comparison")
     ap.add_argument("--fault-episodes", type=int, default=24)
     ap.add_argument("--skip-eval", action="store_true")
+    ap.add_argument(
+        "--keep-window",
+        action="store_true",
+        help="reuse a complete out/readme_eval.jsonl of this --episodes (same code) instead of "
+        "running the window eval again",
+    )
     args = ap.parse_args()
     n_full = args.episodes if args.full_episodes is None else args.full_episodes
     jsonl = ROOT / "out" / "readme_eval.jsonl"
@@ -46,9 +52,16 @@ def main() -> None:
     faults_jsonl = ROOT / "out" / "readme_faults.jsonl"
     if not args.skip_eval:
         # Never build the README from an earlier run's lines: start from empty files.
-        for path in (jsonl, full_jsonl, faults_jsonl):
+        for path in (
+            (full_jsonl, faults_jsonl) if args.keep_window else (jsonl, full_jsonl, faults_jsonl)
+        ):
             path.unlink(missing_ok=True)
-        for sensing, path, n in (("window", jsonl, args.episodes), ("full", full_jsonl, n_full)):
+        runs = [("window", jsonl, args.episodes), ("full", full_jsonl, n_full)]
+        if args.keep_window:
+            runs = runs[1:]
+        for sensing, path, n in runs:
+            if n == 0:
+                continue
             cmd = [sys.executable, "-m", "jarvis_mj", "eval", "--episodes", str(n)]
             for s in SCENARIOS:
                 cmd += ["--scenario", s]
@@ -76,13 +89,15 @@ def main() -> None:
     if not args.skip_eval:
         for got, path, n in ((records, jsonl, args.episodes), (full, full_jsonl, n_full)):
             expected = n * len(SCENARIOS)
+            if n == 0:
+                continue
             if len(got) != expected:
                 _fail(f"{len(got)} episode records, expected {expected}", path)
         if len(faults) != args.fault_episodes:
             _fail(
                 f"{len(faults)} fault-suite records, expected {args.fault_episodes}", faults_jsonl
             )
-    elif not records or not full or not faults:
+    elif not records or (n_full and not full) or not faults:
         files = ((jsonl, records), (full_jsonl, full), (faults_jsonl, faults))
         _fail("--skip-eval: no earlier records to use", next(p for p, r in files if not r))
     from jarvis_mj import report
@@ -96,13 +111,23 @@ def main() -> None:
         "",
         format_table(summarize(records)),
         "",
-        "Window sensing against the full render, same scenarios and seeds (`--sensing full`, "
-        f"{len(full)} episodes in `out/readme_eval_full.jsonl`, {len(full) // len(SCENARIOS)} "
-        "per scenario; old = full, new = window on the same seeds; Fisher's exact test per "
-        "scenario):",
-        "",
-        report.format_comparison(report.compare(full, same_seeds)),
-        "",
+        *(
+            [
+                "Window sensing against the full render, same scenarios and seeds (`--sensing "
+                f"full`, {len(full)} episodes in `out/readme_eval_full.jsonl`, "
+                f"{len(full) // len(SCENARIOS)} per scenario; old = full, new = window on the "
+                "same seeds; Fisher's exact test per scenario):",
+                "",
+                report.format_comparison(report.compare(full, same_seeds)),
+                "",
+            ]
+            if full
+            else [
+                "(This run did not re-measure window sensing against the full render: "
+                "`--full-episodes 0`.)",
+                "",
+            ]
+        ),
         f"Robustness: `jarvis-mj eval --scenario faults --episodes {args.fault_episodes} "
         "--seed 0` (goals: hand contacts 0, crashes 0):",
         "",
