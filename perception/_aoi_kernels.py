@@ -30,21 +30,28 @@ def crop_window(
     hi: np.ndarray,
     z_lo: float,
     z_hi: float,
+    stride: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Deproject the window ``sub`` (h, w) z-depths [m] whose top-left pixel is (r0, c0).
 
     ``intr`` = (fx, fy, cx, cy); ``wfc`` the (4, 4) world_from_camera; pixels outside
     [z_lo, z_hi] (NaN, inf, 0 included) or True in ``mask`` (when ``use_mask``) are dropped,
-    then world points outside the box [lo, hi]. Returns (points (M, 3), rows (M,), cols (M,))
-    in row-major pixel order, rows/cols within the window.
+    then world points outside the box [lo, hi]. Only the image pixels whose row and column
+    are multiples of ``stride`` (≥ 1) are read: the sample grid, aligned to the image, so a
+    window that moves by a pixel samples the same pixels. Returns (points (M, 3), rows (M,),
+    cols (M,)) in row-major order, rows/cols the sample-grid indices within the window (the
+    window's first sampled row and column are 0; with ``stride`` 1, the window's pixels).
     """
     h, w = sub.shape
+    dr = (-r0) % stride  # window offset of the first sampled row / column
+    dc = (-c0) % stride
     inv_fx = 1.0 / intr[0]
     inv_fy = 1.0 / intr[1]
     cx, cy = intr[2], intr[3]
-    pts = np.empty((h * w, 3))
-    rows = np.empty(h * w, np.int64)
-    cols = np.empty(h * w, np.int64)
+    cap = (-(-(h - dr) // stride)) * (-(-(w - dc) // stride))
+    pts = np.empty((cap, 3))
+    rows = np.empty(cap, np.int64)
+    cols = np.empty(cap, np.int64)
     # The transform and bounds as scalars: stores into the outputs could alias arrays,
     # so array entries would be reloaded on every pixel.
     r00, r01, r02, t0 = wfc[0, 0], wfc[0, 1], wfc[0, 2], wfc[0, 3]
@@ -53,9 +60,9 @@ def crop_window(
     lo0, lo1, lo2 = lo[0], lo[1], lo[2]
     hi0, hi1, hi2 = hi[0], hi[1], hi[2]
     m = 0
-    for r in range(h):
+    for r in range(dr, h, stride):
         yv = (r + r0 - cy) * inv_fy
-        for c in range(w):
+        for c in range(dc, w, stride):
             z = np.float64(sub[r, c])
             if not (z >= z_lo and z <= z_hi):  # NaN fails both, inf the upper, 0 the lower
                 continue
@@ -75,8 +82,8 @@ def crop_window(
             pts[m, 0] = px
             pts[m, 1] = py
             pts[m, 2] = pz
-            rows[m] = r
-            cols[m] = c
+            rows[m] = (r - dr) // stride
+            cols[m] = (c - dc) // stride
             m += 1
     return pts[:m].copy(), rows[:m].copy(), cols[:m].copy()
 

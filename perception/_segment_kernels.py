@@ -6,6 +6,7 @@
 * :func:`grow_board` – the board from the plane inliers: largest component, trimmed
   refit, LO-RANSAC re-selection rounds;
 * :func:`planar_extent` – the board's largest in-plane extent;
+* :func:`board_points` – the chosen candidate's points, centroid and extent in one pass;
 * :func:`select_board` – the board among several plane candidates (RANSAC, grow, remove,
   again), each scored for board-likeness against the AoI and the hand (issue 18).
 
@@ -260,6 +261,43 @@ def planar_extent(points: np.ndarray, axes: np.ndarray) -> float:
             hi = max(hi, v)
         best = max(best, hi - lo)
     return best
+
+
+@jit
+def board_points(
+    points: np.ndarray, mask: np.ndarray, axes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The ``mask``ed points (M, 3), their centroid (3,) (NaN when M is 0) and their
+    :func:`planar_extent` along the columns of ``axes`` (3, k), in one pass."""
+    n = points.shape[0]
+    m = 0
+    for i in range(n):
+        m += mask[i]
+    out = np.empty((m, 3))
+    k = axes.shape[1]
+    lo = np.full(k, math.inf)
+    hi = np.full(k, -math.inf)
+    sx = sy = sz = 0.0
+    j = 0
+    for i in range(n):
+        if not mask[i]:
+            continue
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        out[j, 0], out[j, 1], out[j, 2] = x, y, z
+        j += 1
+        sx += x
+        sy += y
+        sz += z
+        for a in range(k):
+            v = x * axes[0, a] + y * axes[1, a] + z * axes[2, a]
+            lo[a] = min(lo[a], v)
+            hi[a] = max(hi[a], v)
+    centroid = np.array((sx / m, sy / m, sz / m)) if m > 0 else np.full(3, np.nan)
+    extent = 0.0
+    if m >= 2:
+        for a in range(k):
+            extent = max(extent, hi[a] - lo[a])
+    return out, centroid, extent
 
 
 # Candidate verdicts of select_board (column 0 of its ``info`` rows)
@@ -560,7 +598,10 @@ def select_board(
         made += 1
     if made == 0:
         return SELECT_NO_PLANE, np.zeros(n, np.bool_), np.zeros(3), 0.0, np.zeros((3, 2)), info
-    if selection and made > 1:
+    boards = 0
+    for k in range(made):
+        boards += info[k, 0] == VERDICT_BOARD
+    if selection and boards > 1:  # one board candidate cannot hide another
         _mark_behind(
             points,
             rows,

@@ -11,6 +11,9 @@
   cube. The window's pixel indices are kept so segmentation can use image-grid
   connectivity. The result is identical to crop-after-deprojection; the cost is the
   window's, not the frame's (one compiled pass, :func:`perception._aoi_kernels.crop_window`).
+* :func:`sample_stride` – how many pixels apart the crop samples the window: near the
+  camera the AoI covers more pixels than the board needs (a voxel-grid downsampling, done
+  on the image grid so connectivity stays a pixel neighbourhood).
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ __all__ = [
     "check_self_mask",
     "crop_aoi",
     "crop_aoi_unchecked",
+    "crop_near_unchecked",
     "project_points",
+    "sample_stride",
 ]
 
 _MIN_Z_M = 1e-6  # a corner at or behind this z [m] in the optical frame is "behind"
@@ -72,14 +77,25 @@ class AoiCloud:
 
     Attributes:
         points: (N, 3) world points [m].
-        rows, cols: (N,) int pixel indices *within the window* (row-major order).
+        rows, cols: (N,) int indices of the sample grid *within the window* (row-major
+            order): with ``stride`` 1 the window's pixels; with ``stride`` s the image pixels
+            whose row and column are multiples of s, numbered from the window's first such
+            row and column (:meth:`pixels` gives the image pixels).
         window: (row0, row1, col0, col1) image slice the window covers [px].
+        stride: pixels between samples (:func:`sample_stride`).
     """
 
     points: np.ndarray
     rows: np.ndarray
     cols: np.ndarray
     window: tuple[int, int, int, int]
+    stride: int = 1
+
+    def pixels(self) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, cols) (N,) image pixel indices of the points."""
+        r0, _, c0, _ = self.window
+        s = self.stride
+        return (self.rows + -(-r0 // s)) * s, (self.cols + -(-c0 // s)) * s
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -94,6 +110,7 @@ def crop_aoi(
     depth_min_m: float,
     depth_max_m: float,
     self_mask: np.ndarray | None = None,
+    sample_spacing_m: float = 0.0,
 ) -> AoiCloud | None:
     """Deproject only the pixel window the AoI ``box`` projects to.
 
@@ -102,13 +119,34 @@ def crop_aoi(
         box: AoI box, world frame.
         depth_min_m, depth_max_m: accepted z-depth range [m]; anything else is no return.
         self_mask: optional (H, W) bool, True on the robot's own pixels (ignored).
+        sample_spacing_m: the spacing the samples should have at the AoI's depth [m]
+            (:func:`sample_stride`); 0 reads every pixel.
 
     Returns:
         The AoI cloud (possibly with zero points), or None when any AoI corner is behind
         the camera or the window misses the image (AOI_OUT_OF_VIEW).
     """
     check_self_mask(self_mask, frame.depth_m.shape)
-    return crop_aoi_unchecked(frame, box, depth_min_m, depth_max_m, self_mask)
+    spacing = float(sample_spacing_m)
+    if not (math.isfinite(spacing) and spacing >= 0.0):
+        raise PerceptionError(
+            f"sample_spacing_m must be finite and >= 0 [m]; got {sample_spacing_m!r}"
+        )
+    return crop_aoi_unchecked(frame, box, depth_min_m, depth_max_m, self_mask, spacing)
+
+
+def sample_stride(depth_m: float, intrinsics: CameraIntrinsics, spacing_m: float) -> int:
+    """Pixels between the AoI crop's samples: the integer stride (≥ 1) whose footprint at
+    optical depth ``depth_m`` (``stride · depth / f``, f the geometric mean of fx and fy)
+    is nearest ``spacing_m``; 1 when ``spacing_m`` is 0 or the depth is not positive.
+
+    With the Kinect-like camera (f = 525 px) and 3 mm: every pixel beyond 1.05 m (2.0 mm
+    footprint there, 2.9 mm at 1.5 m), every other one from 1.05 m to 0.63 m (4.0–2.4 mm).
+    """
+    if not (spacing_m > 0.0 and depth_m > 0.0):
+        return 1
+    focal = math.sqrt(intrinsics.fx * intrinsics.fy)
+    return max(1, math.floor(spacing_m * focal / depth_m + 0.5))
 
 
 def aoi_pixel_window(
@@ -165,8 +203,11 @@ def crop_aoi_unchecked(
     depth_min_m: float,
     depth_max_m: float,
     self_mask: np.ndarray | None,
+    sample_spacing_m: float = 0.0,
 ) -> AoiCloud | None:
     """Fast path of :func:`crop_aoi` (same arguments and result) that skips the input check.
+
+    The stride comes from the AoI centre's optical depth (:func:`sample_stride`).
 
     The caller guarantees that ``self_mask`` is None or an (H, W) bool array matching
     ``frame.depth_m`` (:func:`check_self_mask`; the Perceiver checks it once per frame). A
@@ -187,6 +228,10 @@ def crop_aoi_unchecked(
     z_lo = max(depth_min_m, z_min)
     z_hi = min(depth_max_m, z_max)
     mask = _NO_MASK if self_mask is None else self_mask[r0:r1, c0:c1]
+    stride = 1
+    if sample_spacing_m > 0.0:
+        c = box.center - wfc[:3, 3]
+        stride = sample_stride(float(c @ wfc[:3, 2]), k, sample_spacing_m)
     pts, rows, cols = _aoi_kernels.crop_window(
         frame.depth_m[r0:r1, c0:c1],
         mask,
@@ -199,5 +244,31 @@ def crop_aoi_unchecked(
         hi,
         z_lo,
         z_hi,
+        stride,
     )
-    return AoiCloud(points=pts, rows=rows, cols=cols, window=(r0, r1, c0, c1))
+    return AoiCloud(points=pts, rows=rows, cols=cols, window=(r0, r1, c0, c1), stride=stride)
+
+
+def crop_near_unchecked(
+    frame: DepthFrame,
+    box: Box,
+    point: np.ndarray,
+    radius_m: float,
+    depth_min_m: float,
+    depth_max_m: float,
+    self_mask: np.ndarray | None,
+) -> np.ndarray:
+    """Every pixel's world point (N, 3) [m] inside ``box`` and within ``radius_m`` of
+    ``point`` (3,) [m] along each world axis (the box cut down to that cube), read from the
+    pixel window the cut box projects to: the full-resolution neighbourhood of a point
+    found on a strided crop (:func:`crop_aoi_unchecked` with a sample spacing). Empty when
+    the cut box is empty or out of view. Inputs unchecked, as :func:`crop_aoi_unchecked`.
+    """
+    p = np.asarray(point, dtype=np.float64)
+    lo = np.maximum(box.center - box.half_size, p - radius_m)
+    hi = np.minimum(box.center + box.half_size, p + radius_m)
+    if not bool(np.all(lo < hi)):
+        return np.zeros((0, 3))
+    cut = Box(center=0.5 * (lo + hi), half_size=0.5 * (hi - lo))
+    cloud = crop_aoi_unchecked(frame, cut, depth_min_m, depth_max_m, self_mask)
+    return np.zeros((0, 3)) if cloud is None else cloud.points

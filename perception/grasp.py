@@ -43,6 +43,7 @@ __all__ = [
     "grasp_query_point",
     "half_pixel_m",
     "nearest_point_grasp_unchecked",
+    "refine_grasp_unchecked",
     "slide_onto_plane",
 ]
 
@@ -233,9 +234,12 @@ def grasp_frame_unchecked(
     extension_factor: float,
     reach_margin_m: float,
     edge_band_m: float,
+    stride: int = 1,
 ) -> GraspFrame:
     """Fast path of :func:`grasp_frame` that skips every input check and takes the board
     ``centroid`` (3,) [m] already computed (the Perceiver has it for the plane filter).
+    ``stride``: pixels between the target points' samples (:attr:`perception.aoi.AoiCloud.stride`);
+    the edge point's outward correction is half a sample's footprint.
 
     The caller guarantees float64 arrays of the shapes :func:`grasp_frame` checks:
     ``target_points`` (M ≥ 1, 3), ``elbow``, ``hand`` and ``centroid`` (3,) (the mean of
@@ -251,8 +255,8 @@ def grasp_frame_unchecked(
         elbow,
         hand,
         world_from_camera,
-        intrinsics.fx,
-        intrinsics.fy,
+        intrinsics.fx / stride,
+        intrinsics.fy / stride,
         extension_factor,
         reach_margin_m,
         edge_band_m,
@@ -292,6 +296,55 @@ def nearest_point_grasp_unchecked(
         _MIN_IN_PLANE,
     )
     return GraspFrame(position=position, rotation=rotation)
+
+
+def refine_grasp_unchecked(
+    grasp: GraspFrame,
+    plane: Plane,
+    target_points: np.ndarray,
+    local_points: np.ndarray,
+    elbow: np.ndarray,
+    hand: np.ndarray,
+    world_from_camera: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    extension_factor: float,
+    reach_margin_m: float,
+    edge_band_m: float,
+) -> GraspFrame:
+    """The far-edge grasp found on strided ``target_points`` (M, 3), its edge point found
+    again among ``local_points`` (K ≥ 1, 3) [m], the board's points at full resolution
+    around it (:func:`perception.aoi.crop_near_unchecked`, kept within the plane's slab).
+
+    Coarse to fine: the axes do not depend on the sampling; the query point reaches beyond
+    both sets' far edge (eqs. 5–6); the edge point, the edge band's mean and the half-pixel
+    correction (now of one pixel, not one sample) come from the full-resolution points,
+    as :func:`grasp_frame` with every pixel would give them. Inputs unchecked, as
+    :func:`grasp_frame_unchecked`.
+    """
+    z_axis = np.ascontiguousarray(grasp.rotation[:, 2])
+    query = _grasp_kernels.grasp_query_point(
+        plane.normal,
+        plane.offset,
+        elbow,
+        hand,
+        z_axis,
+        np.concatenate((target_points, local_points)),
+        extension_factor,
+        reach_margin_m,
+    )
+    position = _grasp_kernels.grasp_point(
+        plane.normal,
+        plane.offset,
+        local_points,
+        query,
+        world_from_camera,
+        intrinsics.fx,
+        intrinsics.fy,
+        edge_band_m,
+        _MIN_RAY_SINE,
+        _MAX_EDGE_CORRECTION_M,
+    )
+    return GraspFrame(position=position, rotation=grasp.rotation)
 
 
 def clamp_grasp(grasp: GraspFrame, box: Box) -> GraspFrame:

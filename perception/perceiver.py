@@ -26,13 +26,24 @@ import time
 
 import numpy as np
 
-from perception.aoi import aoi_box, check_self_mask, crop_aoi_unchecked
+from perception.aoi import aoi_box, check_self_mask, crop_aoi_unchecked, crop_near_unchecked
 from perception.checks import Range, check_ranges
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
-from perception.grasp import clamp_grasp, grasp_frame_unchecked, nearest_point_grasp_unchecked
+from perception.grasp import (
+    clamp_grasp,
+    grasp_frame_unchecked,
+    nearest_point_grasp_unchecked,
+    refine_grasp_unchecked,
+)
 from perception.ransac import centroid_unchecked, fit_plane_trimmed
-from perception.segment import BoardSegment, Segmenter, planar_extent, segment_board
+from perception.segment import (
+    BoardSegment,
+    Segmenter,
+    board_points_unchecked,
+    planar_extent,
+    segment_board,
+)
 from perception.skeleton import (
     SkeletonFilter,
     forearm_capsule,
@@ -44,6 +55,7 @@ from perception.types import (
     Box,
     Capsule,
     DepthFrame,
+    GraspFrame,
     PerceptionResult,
     Plane,
     Skeleton,
@@ -57,6 +69,11 @@ __all__ = ["GRASP_RULES", "Perceiver", "PerceptionConfig"]
 GRASP_RULES = ("far_edge", "nearest_point")
 """Accepted values of :attr:`PerceptionConfig.grasp_rule`."""
 
+
+_REFINE_RADIUS_SPACINGS = 5.0
+"""The coarse-to-fine grasp search reads every pixel within this many sample spacings of
+the strided grasp point (15 mm with 3 mm): at a slanted far edge the sample nearest the
+query point can be several samples along the edge from the pixel nearest it."""
 
 _POSITIVE = Range(0, lo_open=True)
 _NON_NEGATIVE = Range(0)
@@ -76,6 +93,7 @@ _RANGES: dict[str, Range] = {
     "grasp_reach_margin_m": _POSITIVE,
     "hand_sphere_offset_m": _NON_NEGATIVE,
     "aoi_offset_m": _NON_NEGATIVE,
+    "aoi_sample_spacing_m": _NON_NEGATIVE,
     "min_target_extent_m": _NON_NEGATIVE,
     "grasp_edge_band_m": _NON_NEGATIVE,
     "skeleton_smoothing": _UNIT,
@@ -97,6 +115,7 @@ _RANGES: dict[str, Range] = {
     "board_max_hand_distance_hands": _NON_NEGATIVE,
     "board_hand_exclusion_hands": _NON_NEGATIVE,
     "min_plane_inliers": Range(3, integer=True),
+    "aoi_min_samples": Range(0, integer=True),
     "min_target_points": Range(3, integer=True),
     "skeleton_max_burst_frames": Range(0, integer=True),
     "seed": Range(0, integer=True),
@@ -119,6 +138,18 @@ class PerceptionConfig:
     aoi_size_m: float = 0.2
     aoi_offset_m: float = 0.07
     """AoI centre beyond the hand along elbow→hand [m]."""
+    aoi_sample_spacing_m: float = 0.003
+    """The AoI crop samples every k-th pixel, k the integer stride whose footprint at the
+    AoI's depth is nearest this (:func:`perception.aoi.sample_stride`) [m]; 0 reads every
+    pixel. Near the camera the cube covers more pixels than the board needs: at 0.9 m from
+    the Kinect-like camera (1.7 mm a pixel) 3 mm samples every other pixel, a quarter of
+    the points, about the density the AoI has at 1.5 m (2.9 mm), where the accuracy goals
+    are met too; beyond 1.05 m every pixel is read. The grasp's edge point is then found
+    again among every pixel near it (coarse to fine)."""
+    aoi_min_samples: int = 500
+    """A strided crop with fewer points than this is read again at every pixel: the
+    target covers few pixels (seen at a grazing angle, or mostly outside the image), so
+    every pixel is cheap and each one counts."""
     depth_min_m: float = 0.2
     depth_max_m: float = 6.0
     ransac_threshold_m: float = 0.005
@@ -127,8 +158,11 @@ class PerceptionConfig:
     ransac_batch_size: int = 32
     ransac_score_points: int = 512
     """Hypotheses are scored on an evenly strided subset of at most this many points."""
-    ransac_refine_rounds: int = 3
-    """Rounds of re-selecting the inliers with the refined plane (0 turns it off)."""
+    ransac_refine_rounds: int = 1
+    """Most rounds of re-selecting the inliers with the refined plane (0 turns it off); they
+    stop when the board stops growing. One round: on 240 synthetic hand frames (0.9 m,
+    1.5 m and mixed distances) rounds 2 and 3 changed no p95 normal or grasp error by
+    0.01° or 0.01 mm, and cost about a tenth of the frame at 1.5 m."""
     ransac_local_optimisation: bool = True
     """True (ours): the plane is refit on the inliers' largest connected component by
     MAD-trimmed least squares and the inliers re-selected with it (``ransac_refine_rounds``,
@@ -319,6 +353,49 @@ class Perceiver:
             return None
         return aoi_box(skel.elbow, skel.hand, cfg.aoi_size_m, cfg.aoi_offset_m)
 
+    def _refined(
+        self,
+        frame: DepthFrame,
+        box: Box,
+        plane: Plane,
+        target: np.ndarray,
+        grasp: GraspFrame,
+        elbow: np.ndarray,
+        hand: np.ndarray,
+        self_mask: np.ndarray | None,
+    ) -> GraspFrame:
+        """``grasp``, found on the strided crop's board points ``target``, with its edge
+        point found again among the full-resolution pixels within
+        :data:`_REFINE_RADIUS_SPACINGS` ``aoi_sample_spacing_m`` of it that lie in the plane's RANSAC slab (:func:`perception.grasp.refine_grasp_unchecked`);
+        unchanged when fewer than 3 such pixels are seen."""
+        cfg = self.config
+        spacing = cfg.aoi_sample_spacing_m
+        local = crop_near_unchecked(
+            frame,
+            box,
+            grasp.position,
+            _REFINE_RADIUS_SPACINGS * spacing,
+            cfg.depth_min_m,
+            cfg.depth_max_m,
+            self_mask,
+        )
+        local = local[np.abs(local @ plane.normal + plane.offset) < cfg.ransac_threshold_m]
+        if local.shape[0] < 3:
+            return grasp
+        return refine_grasp_unchecked(
+            grasp,
+            plane,
+            target,
+            np.ascontiguousarray(local),
+            elbow,
+            hand,
+            frame.world_from_camera,
+            frame.intrinsics,
+            cfg.extension_factor,
+            cfg.grasp_reach_margin_m,
+            cfg.grasp_edge_band_m,
+        )
+
     def update(
         self, frame: DepthFrame, skeleton: Skeleton, self_mask: np.ndarray | None = None
     ) -> PerceptionResult:
@@ -375,7 +452,11 @@ class Perceiver:
             return done(Status.HAND_NOT_OFFERED, **common)
 
         # 2. ROI crop
-        cloud = crop_aoi_unchecked(frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask)
+        cloud = crop_aoi_unchecked(
+            frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask, cfg.aoi_sample_spacing_m
+        )
+        if cloud is not None and cloud.stride > 1 and cloud.points.shape[0] < cfg.aoi_min_samples:
+            cloud = crop_aoi_unchecked(frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask)
         lap("crop")
         if cloud is None:
             return done(Status.AOI_OUT_OF_VIEW, **common)
@@ -407,23 +488,29 @@ class Perceiver:
                 f"segmenter must return a ({cloud.points.shape[0]},) bool mask over the AoI "
                 f"points, a BoardSegment or None; got {mask.dtype} {mask.shape}"
             )
-        target = cloud.points[mask]
+        if self.segmenter is None and isinstance(seg, BoardSegment):
+            # segment_board's own arrays: one compiled pass, no checks needed
+            normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
+            target, centroid, extent = board_points_unchecked(cloud.points, mask, in_plane)
+        else:
+            target = cloud.points[mask]
+            if target.shape[0] >= cfg.min_plane_inliers:
+                if isinstance(seg, BoardSegment):
+                    normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
+                else:
+                    normal, offset, in_plane = fit_plane_trimmed(target)
+                extent = planar_extent(target, in_plane)
+                centroid = centroid_unchecked(target)
         if target.shape[0] < cfg.min_plane_inliers:
             lap(stage)
             return done(Status.NO_PLANE, **common)
-        if isinstance(seg, BoardSegment):
-            normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
-        else:
-            normal, offset, in_plane = fit_plane_trimmed(target)
         common["target_points"] = target
-        extent = planar_extent(target, in_plane)
         lap(stage)
         measured = Plane(normal=normal, offset=offset, inlier_count=target.shape[0])
         if isinstance(seg, BoardSegment) and seg.status is Status.NOT_A_BOARD:
             return done(Status.NOT_A_BOARD, plane=measured, **common)
         if target.shape[0] < cfg.min_target_points or extent < cfg.min_target_extent_m:
             return done(Status.TARGET_TOO_SMALL, plane=measured, **common)
-        centroid = centroid_unchecked(target)
         plane = self._plane_filter.update(measured, centroid) if cfg.plane_filter else measured
         common["plane"] = plane
 
@@ -444,7 +531,10 @@ class Perceiver:
                 cfg.extension_factor,
                 cfg.grasp_reach_margin_m,
                 cfg.grasp_edge_band_m,
+                stride=cloud.stride,
             )
+            if cloud.stride > 1:  # coarse to fine: the edge point from every pixel near it
+                grasp = self._refined(frame, box, plane, target, grasp, elbow, hand, self_mask)
         grasp = clamp_grasp(grasp, box)
         lap("grasp")
         return done(Status.OK, grasp=grasp, **common)

@@ -110,6 +110,19 @@ def planar_extent(points: np.ndarray, in_plane_axes: np.ndarray) -> float:
     return _segment_kernels.planar_extent(points, axes)
 
 
+def board_points_unchecked(
+    points: np.ndarray, mask: np.ndarray, in_plane_axes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """(the board's points (M, 3), their centroid (3,), :func:`planar_extent`) of the AoI
+    ``points`` (N, 3) float64 under the (N,) bool ``mask``, in one compiled pass.
+
+    The caller guarantees the shapes and dtypes (the Perceiver passes a
+    :class:`BoardSegment`'s, which :func:`segment_board` made); with M = 0 the centroid is
+    NaN and the extent 0.
+    """
+    return _segment_kernels.board_points(points, mask, in_plane_axes)
+
+
 def hand_tolerances(
     config: PerceptionConfig, elbow: np.ndarray | None, hand: np.ndarray | None
 ) -> tuple[float, float]:
@@ -169,7 +182,10 @@ def segment_board(
         return None
     # All rounds' triplets up front (a frame uses the same amount of the stream whatever
     # the data); round k takes them modulo the number of points left.
-    draws = rng.integers(0, 1 << 31, size=(rounds, 3, config.ransac_max_iterations))
+    # 31-bit integers, the top bits of the generator's raw 64-bit words (4 µs a frame;
+    # ``rng.integers`` took 28).
+    raw = rng.bit_generator.random_raw(rounds * 3 * config.ransac_max_iterations)
+    draws = (raw >> np.uint64(33)).view(np.int64).reshape(rounds, 3, config.ransac_max_iterations)
     if box is not None and elbow is not None and hand is not None and camera_origin is not None:
         lo, hi = box.center - box.half_size, box.center + box.half_size
         forearm = np.asarray(hand, np.float64) - np.asarray(elbow, np.float64)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from synth import make_scene, pixel_rays
 
-from perception import Box, DepthFrame, aoi_box, crop_aoi
+from perception import Box, DepthFrame, PerceptionError, aoi_box, crop_aoi
+from perception.aoi import sample_stride
 
 
 def test_aoi_box_centre() -> None:
@@ -66,3 +68,44 @@ def test_out_of_view_and_behind() -> None:
     assert crop_aoi(sc.frame, Box(center=behind, half_size=[0.1] * 3), 0.2, 6.0) is None
     aside = wfc[:3, 3] + 1.5 * wfc[:3, 2] + 5.0 * wfc[:3, 0]
     assert crop_aoi(sc.frame, Box(center=aside, half_size=[0.1] * 3), 0.2, 6.0) is None
+
+
+def test_strided_crop_reads_the_image_aligned_sample_grid() -> None:
+    """With a sample spacing the crop reads the pixels whose row and column are multiples
+    of the stride, the same points the full crop has there, with grid-adjacent indices."""
+    sc = make_scene(3, dropout=0.1)
+    box = aoi_box(sc.skeleton.elbow, sc.skeleton.hand, 0.2, 0.07)
+    full = crop_aoi(sc.frame, box, 0.2, 6.0)
+    depth = float((box.center - sc.frame.world_from_camera[:3, 3]) @ sc.frame.world_from_camera[:3, 2])
+    spacing = 2.0 * depth / 525.0  # two pixels' footprint: stride 2
+    assert sample_stride(depth, sc.frame.intrinsics, spacing) == 2
+    cloud = crop_aoi(sc.frame, box, 0.2, 6.0, sample_spacing_m=spacing)
+    assert full is not None and cloud is not None and cloud.stride == 2
+    rows, cols = cloud.pixels()
+    assert np.all(rows % 2 == 0) and np.all(cols % 2 == 0)
+    f_rows, f_cols = full.pixels()
+    on_grid = (f_rows % 2 == 0) & (f_cols % 2 == 0)
+    np.testing.assert_array_equal(cloud.points, full.points[on_grid])
+    np.testing.assert_array_equal(rows, f_rows[on_grid])
+    np.testing.assert_array_equal(cols, f_cols[on_grid])
+    # sample-grid indices: neighbouring samples differ by one
+    r0, _, c0, _ = cloud.window
+    np.testing.assert_array_equal(cloud.rows, rows // 2 - (-(-r0 // 2)))
+    np.testing.assert_array_equal(cloud.cols, cols // 2 - (-(-c0 // 2)))
+
+
+def test_sample_stride() -> None:
+    k = make_scene(0).frame.intrinsics  # f = 525 px
+    assert sample_stride(1.5, k, 0.003) == 1
+    assert sample_stride(0.9, k, 0.003) == 2
+    assert sample_stride(0.5, k, 0.003) == 3
+    assert sample_stride(0.9, k, 0.0) == 1
+    assert sample_stride(-1.0, k, 0.003) == 1
+
+
+def test_crop_rejects_a_bad_spacing() -> None:
+    sc = make_scene(0)
+    box = aoi_box(sc.skeleton.elbow, sc.skeleton.hand, 0.2, 0.07)
+    for bad in (-0.001, float("nan"), float("inf")):
+        with pytest.raises(PerceptionError, match="sample_spacing_m"):
+            crop_aoi(sc.frame, box, 0.2, 6.0, sample_spacing_m=bad)

@@ -82,6 +82,28 @@ def test_both_camera_distances(distance: float) -> None:
     assert np.percentile(grasp, 95) <= 5.0
 
 
+def test_strided_sampling_keeps_the_accuracy_of_every_pixel() -> None:
+    """At 0.9 m the crop samples every other pixel (a quarter of the points) and finds the
+    grasp's edge point again at full resolution: per frame the grasp is within 2 mm of the
+    every-pixel one, and the p95 errors within 0.5 mm and 0.2°."""
+    full = dataclasses.replace(CFG, aoi_sample_spacing_m=0.0)
+    seeds = range(300, 330)
+    n_s, g_s = _errors(CFG, seeds, camera_distance_m=0.9)
+    n_f, g_f = _errors(full, seeds, camera_distance_m=0.9)
+    strided = fine = 0
+    for seed in seeds:
+        sc = make_hand_scene(seed, camera_distance_m=0.9)
+        a = Perceiver(CFG).update(sc.frame, sc.skeleton)
+        b = Perceiver(full).update(sc.frame, sc.skeleton)
+        assert a.grasp is not None and b.grasp is not None
+        strided += a.target_points.shape[0]
+        fine += b.target_points.shape[0]
+        assert np.linalg.norm(a.grasp.position - b.grasp.position) < 0.002, seed
+    assert strided < 0.35 * fine  # it did sample: about a quarter of the board's points
+    assert np.percentile(g_s, 95) <= np.percentile(g_f, 95) + 0.5
+    assert np.percentile(n_s, 95) <= np.percentile(n_f, 95) + 0.2
+
+
 def test_candidates_are_reported_and_the_board_reaches_furthest() -> None:
     """The segment carries one row per plane candidate; the chosen one reaches furthest of
     the accepted ones."""
