@@ -74,6 +74,7 @@ _RANGES: dict[str, Range] = {
     "grasp_set_recheck_s": Range(0.0, 10.0),
     "grasp_set_max_evaluations": Range(0, 200, integer=True),
     "grasp_set_edge_window_s": Range(0.0, 5.0),
+    "grasp_set_max_evaluations_blocked": Range(0, 200, integer=True),
 }
 
 
@@ -191,6 +192,15 @@ class ControllerConfig:
         grasp_set_edge_window_s: the chosen member's edge is the outermost one seen in this
             window [s]: perception's segmentation of a steeply tilted board drops its part
             nearest the robot on some frames, and the board does not shrink (0: this frame's).
+        grasp_set_max_evaluations_blocked: when none of the first
+            ``grasp_set_max_evaluations`` scored members is in (every one blocked by the
+            hand, unreachable or near the person), the search goes on through the set up to
+            this many evaluations (below ``grasp_set_max_evaluations``: no extension). Around
+            a steep small board the pinches nearest perception's grasp (angle 0 and ±15°)
+            leave the open fingers within 15 mm of the perceived hand while those turned
+            further (±30°) clear it: with 8, ``steep`` seeds 1002 and 1027 waited all
+            episode with every scored member blocked; with 24 both succeed. Typical offers
+            stop at 8 (the cost of the search is unchanged there).
     """
 
     solver: str = "daqp"
@@ -259,6 +269,7 @@ class ControllerConfig:
     grasp_set_recheck_s: float = 0.25
     grasp_set_max_evaluations: int = 8
     grasp_set_edge_window_s: float = 0.5
+    grasp_set_max_evaluations_blocked: int = 24
 
     def __post_init__(self) -> None:
         available = tuple(qpsolvers.available_solvers)

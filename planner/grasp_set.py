@@ -18,8 +18,9 @@ a valid pinch only where the board's material spans the whole pad width at the e
 land on the edge within the board's extent). :class:`GraspSetSearch` scores members with a short
 damped-least-squares IK on the planning model (IK residual, joint-limit margin,
 manipulability, clearance of the robot to the perceived forearm capsule and hand sphere at the
-pre-grasp and the grasp) and drops those the IK cannot reach and those whose pre-grasp comes
-nearer the person than a margin. :class:`GraspChooser` keeps the choice stable (hysteresis,
+pre-grasp and the grasp) and drops those whose grasp point lies inside perception's hand
+sphere, those the IK cannot reach and those whose pre-grasp comes nearer the person than a
+margin. :class:`GraspChooser` keeps the choice stable (hysteresis,
 no scoring during the approach), switches members when the arm stalls, remembers the members
 given up on, drops the gripper's own points from the board, and takes a member's edge as the
 outermost of the last half second (perception's segmentation of a steeply tilted board cuts
@@ -38,7 +39,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from perception import GraspFrame, PerceptionResult
+from perception import GraspFrame, PerceptionResult, Sphere
 from planner.config import ControllerConfig
 from planner.grasp_pose import GripperAxes, grasp_tcp_pose, pregrasp_position
 from planner.obstacles import ObstacleSet
@@ -321,7 +322,9 @@ class MemberScore:
         grasp_clearance_m: the same at the grasp, where the fingers straddle the board next to
             the hand (negative: inside the perceived hand sphere) [m].
         q: (6,) the IK's arm angles at the grasp [rad].
-        excluded: why it is out ("" when it is in).
+        excluded: why it is out ("" when it is in): ``in_hand`` (the grasp point inside
+            perception's hand sphere; the IK figures are then nan), ``unreachable``,
+            ``near_person`` or ``blocked``.
     """
 
     member: GraspMember
@@ -353,6 +356,9 @@ class GraspSetSearch:
     ) -> None:
         self.model, self.config, self.axes = model, config, axes
         self.site_id = site_id
+        # Perception's hand sphere of the offer being scored (set by GraspChooser.offer):
+        # no member pinches inside it (the "board" there may be the person's fingers).
+        self.hand: Sphere | None = None
         self.arm_qpos, self.arm_dof = np.asarray(arm_qpos), np.asarray(arm_dof)
         self.lo, self.hi = np.asarray(arm_range)[:, 0], np.asarray(arm_range)[:, 1]
         self.robot_geoms, self.obstacles = robot_geoms, obstacles
@@ -410,6 +416,12 @@ class GraspSetSearch:
         obstacles' poses and the gripper joints are read from ``source`` (the controller's
         planning data)."""
         cfg, d = self.config, self.data
+        hand = self.hand
+        if hand is not None and _dist(frame.position, hand.center) < hand.radius_m:
+            # The pinch would be inside the person's hand (no IK needed to say so).
+            nan = math.nan
+            q = np.array(q_now, dtype=float)
+            return MemberScore(member, frame, math.inf, nan, nan, nan, nan, nan, q, "in_hand")
         d.qpos[:] = source.qpos
         d.mocap_pos[:] = source.mocap_pos
         d.mocap_quat[:] = source.mocap_quat
@@ -562,9 +574,13 @@ class GraspChooser:
         scores: list[MemberScore] = []
         # Each pinch (angle, offset) is scored with the flip nearer the current wrist first;
         # the other flip only if that one is out: a flip costs a half turn of the wrist.
-        limit = self.config.grasp_set_max_evaluations
+        cfg = self.config
+        limit = cfg.grasp_set_max_evaluations
+        extended = max(limit, cfg.grasp_set_max_evaluations_blocked) if limit > 0 else 0
+        any_in = False
         for m in self.members:
-            if len(scores) >= limit:
+            # Up to ``limit``; beyond it only while every member scored so far is out.
+            if len(scores) >= (limit if any_in else extended):
                 break
             if m.flip != 1:
                 continue  # scored as the twin of its flip +1 member
@@ -578,13 +594,19 @@ class GraspChooser:
             if len(pair) == 2 and self._tcp_r is not None:
                 pair.sort(key=lambda gf: self._wrist_turn(gf[1]))
             for g, f in pair:
-                if len(scores) >= limit:
+                if len(scores) >= (limit if any_in else extended):
                     break
                 score = self.search.score(g, f, q, source)
                 scores.append(score)
                 if not score.excluded:
+                    any_in = True
                     break
         scores.sort(key=lambda s: s.cost)
+        if not scores and ch.ranking:
+            # No member is a valid pinch on this one frame (noise): the last scoring stands
+            # (an offer whose every member was out is not taken up on a frame without any).
+            self.last_search_ms = (time.perf_counter() - start) * 1e3
+            return
         ch.ranking = self.scores = scores
         self.last_search_ms = (time.perf_counter() - start) * 1e3
         self.search_count += 1
@@ -626,6 +648,7 @@ class GraspChooser:
         if edges is None:
             return None
         assert result.grasp is not None
+        self.search.hand = result.hand_sphere
         if ch.excluded_at is not None and (
             np.linalg.norm(edges.centroid - ch.excluded_at) > cfg.new_offer_distance_m
         ):
@@ -709,6 +732,11 @@ class GraspChooser:
             ch.member = None
             return None
         return self.edges.frame(ch.member)
+
+
+def _dist(a: np.ndarray, b: np.ndarray) -> float:
+    """|a - b| for (3,) arrays [m]."""
+    return math.sqrt(float((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2))
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

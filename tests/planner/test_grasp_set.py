@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from handoff_sim import NOMINAL_GRASP, NOMINAL_Z, grasp_rotation, make_controller, offer
 
-from perception import GraspFrame, PerceptionResult
+from perception import GraspFrame, PerceptionResult, Sphere
 from planner import ControllerConfig, PlannerError
 from planner.grasp_pose import GripperAxes, grasp_tcp_pose
-from planner.grasp_set import BoardEdges, GraspMember, members_of
+from planner.grasp_set import BoardEdges, GraspChooser, GraspMember, MemberScore, members_of
 from planner.handoff import Cycle, HandoffMachine
 from planner.rotations import angle_between
 from planner.types import Phase, Reason
@@ -265,3 +265,72 @@ def test_an_offer_whose_grasp_point_jumps_along_the_edge_is_taken_up(grasp_set: 
         q = np.r_[cmd.arm_q_target, 0.0]
         phases.add(cmd.phase)
     assert (Phase.APPROACH in phases) is grasp_set
+
+
+class _StubSearch:
+    """A GraspSetSearch stand-in: members turned less than ``clear_deg`` are blocked."""
+
+    def __init__(self, clear_deg: float) -> None:
+        self.axes = GripperAxes(closing=1, approach=2, approach_sign=1.0)
+        self.clear_rad = math.radians(clear_deg)
+        self.scored: list[GraspMember] = []
+        self.hand = None
+
+    def score(self, member, frame, q_now, source) -> MemberScore:
+        self.scored.append(member)
+        blocked = abs(member.angle_rad) < self.clear_rad - 1e-9
+        cost = 10.0 if blocked else abs(member.angle_rad)
+        return MemberScore(
+            member, frame, cost, 0.0, 1.0, 0.1, 0.1, 0.0, np.zeros(6), "blocked" * blocked
+        )
+
+
+@pytest.mark.parametrize("clear_deg, n_scored", [(0.0, 8), (30.0, None), (90.0, 24)])
+def test_search_goes_past_its_limit_only_while_every_member_is_out(
+    clear_deg: float, n_scored: int | None
+) -> None:
+    """With members in among the first ``grasp_set_max_evaluations`` the search stops there;
+    with all of them out it goes on (up to ``grasp_set_max_evaluations_blocked``) and takes
+    the first member that is in (the ±30° pinches when the nearer ones are blocked)."""
+    cfg = ControllerConfig(grasp_set_max_evaluations=8, grasp_set_max_evaluations_blocked=24)
+    grasp, pts, _ = board("rect", 30.0, 0.0)
+    edges = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH)
+    stub = _StubSearch(clear_deg)
+    chooser = GraspChooser(cfg, stub)  # type: ignore[arg-type]
+    chooser._search(edges, np.zeros(6), None, 0.0)  # type: ignore[arg-type]
+    if n_scored is not None:
+        assert len(stub.scored) == n_scored
+    if clear_deg <= 30.0:
+        assert chooser.member is not None
+        assert abs(chooser.member.angle_rad) >= math.radians(clear_deg) - 1e-9
+        assert not chooser.all_out
+    else:
+        assert chooser.all_out
+    if clear_deg == 30.0:
+        assert 8 < len(stub.scored) <= 24
+        assert not stub.scored[-1].angle_rad == 0.0
+    off = ControllerConfig(grasp_set_max_evaluations=8, grasp_set_max_evaluations_blocked=0)
+    stub = _StubSearch(90.0)
+    GraspChooser(off, stub)._search(edges, np.zeros(6), None, 0.0)  # type: ignore[arg-type]
+    assert len(stub.scored) == 8
+
+
+def test_a_member_pinching_inside_the_perceived_hand_is_out(controller) -> None:
+    """A grasp point inside perception's hand sphere (a "board" that may be the person's
+    fingers) is out, whatever the IK says."""
+    grasp, pts, _ = board("rect", 30.0, 0.0)
+    edges = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH)
+    member = GraspMember(0.0, 0.0, 1)
+    frame = edges.frame(member)
+    assert frame is not None
+    search = controller.grasp_set.search
+    controller.reset(controller.ready_q)
+    try:
+        search.hand = Sphere(center=frame.position + np.array([0.0, 0.0, 0.05]), radius_m=0.06)
+        s = search.score(member, frame, controller.ready_q, controller._data)
+        assert s.excluded == "in_hand" and s.cost == math.inf
+        search.hand = Sphere(center=frame.position + np.array([0.0, 0.0, 0.5]), radius_m=0.06)
+        s = search.score(member, frame, controller.ready_q, controller._data)
+        assert s.excluded != "in_hand"
+    finally:
+        search.hand = None
