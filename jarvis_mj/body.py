@@ -14,7 +14,13 @@ and the other arm swap sides. The names stay those of the offering arm (``human/
 elbow of the arm that holds the board, whichever side it is on); a scaled person's other arm
 is ``human/idle_*``. The model carries its handedness as the custom text ``handedness``.
 
-The person's frame: feet at the origin on the floor, facing +x, left +y, up +z.
+A scaled person stands (the default) or sits (``posture="seated"``) on a stool at the
+workbench: the upper body (torso, neck, head, both arms) is lowered by standing minus sitting
+shoulder height, the legs become thighs on the seat and shanks down to the floor, and the stool
+is part of the person's model (:func:`seated_dimensions`, :data:`SEATED_FRACTIONS`).
+
+The person's frame: feet at the origin on the floor, facing +x, left +y, up +z (seated: the
+origin is the floor point below the torso's centre; the feet are under the knees in front).
 """
 
 from __future__ import annotations
@@ -32,14 +38,22 @@ __all__ = [
     "DEMPSTER_MASS",
     "DRILLIS_CONTINI",
     "HANDEDNESS",
+    "POSTURES",
+    "SEATED_FRACTIONS",
+    "SHOE_ALLOWANCE_M",
     "BodyDimensions",
+    "SeatedDimensions",
     "body_dimensions",
+    "default_seat_height_m",
     "human_spec",
     "mirror_spec",
     "model_handedness",
+    "model_posture",
+    "seated_dimensions",
 ]
 
 HANDEDNESS = ("right", "left")
+POSTURES = ("standing", "seated")
 
 #: Segment lengths and landmark heights as fractions of stature, Drillis & Contini (1966) as
 #: tabulated in Winter (2009), Fig. 4.1 "Body segment lengths expressed as a fraction of body
@@ -102,6 +116,42 @@ HAND_FRACTIONS: dict[str, float] = {
     "thumb": 0.33,
 }
 
+#: Seated dimensions as fractions of stature: the 50th-percentile British adults (19-65 years)
+#: of Pheasant & Haslegrave, *Bodyspace* (3rd ed., 2006), Table 10.1 (the same ratio-scaled
+#: table as in its Ch. 2 definitions), each divided by that table's 50th-percentile stature
+#: (men 1740 mm, women 1610 mm) and the two sexes averaged where both are used:
+#:
+#: * ``sitting_shoulder_height``: seat surface to acromion, 595 / 1740 and 555 / 1610 -> 0.343;
+#: * ``sitting_height``: seat surface to crown, 910 / 1740 and 850 / 1610 -> 0.525 (only a
+#:   check: lowering the standing head by the shoulders' drop puts the crown within 0.1 % of H
+#:   of it, since Drillis & Contini's crown-to-acromion 1 - 0.818 = 0.182 = 0.525 - 0.343);
+#: * ``popliteal_height``: floor to the underside of the knee, 440 / 1740 and 400 / 1610 -> 0.251;
+#: * ``thigh_thickness``: seat surface to the top of the thigh, men 160 / 1740 -> 0.092;
+#: * ``buttock_knee_length``: back of the buttocks to the front of the knee, 595 / 1740 and
+#:   570 / 1610 -> 0.348;
+#: * ``buttock_popliteal_length``: back of the buttocks to the back of the knee, 495 / 1740 and
+#:   480 / 1610 -> 0.291;
+#: * ``hip_breadth_sitting``: 360 / 1740 and 370 / 1610 -> 0.218.
+SEATED_FRACTIONS: dict[str, float] = {
+    "sitting_shoulder_height": 0.343,
+    "sitting_height": 0.525,
+    "popliteal_height": 0.251,
+    "thigh_thickness": 0.092,
+    "buttock_knee_length": 0.348,
+    "buttock_popliteal_length": 0.291,
+    "hip_breadth_sitting": 0.218,
+}
+
+#: Shoe allowance [m] added to a seat height set to popliteal height, so that the feet rest
+#: flat on the floor (Pheasant & Haslegrave 2006, Ch. 2 and Ch. 5: 25 mm for men's shoes).
+SHOE_ALLOWANCE_M = 0.025
+
+#: The stool's seat: a disc whose diameter is the sitter's sitting hip breadth (a round
+#: workbench stool, no wider than the hips, so the hanging other arm clears it), 40 mm thick,
+#: on a column of this radius [m] to the floor.
+_SEAT_THICKNESS_M = 0.04
+_COLUMN_RADIUS_M = 0.025
+
 #: The board's near edge is pinched this far [m, fraction of hand length] beyond the knuckles.
 _PINCH_BEYOND_KNUCKLES = 0.08
 
@@ -152,6 +202,55 @@ def body_dimensions(stature_m: float) -> BodyDimensions:
         torso_half_depth_m=g["torso_half_depth"] * h,
         legs_half_depth_m=g["legs_half_depth"] * h,
         neck_radius_m=g["neck_radius"] * h,
+    )
+
+
+@dataclass(frozen=True)
+class SeatedDimensions:
+    """A seated person's dimensions [m] (see :func:`seated_dimensions`); heights above the
+    floor, lengths along the person's forward axis from the back of the buttocks."""
+
+    seat_height_m: float
+    shoulder_height_m: float
+    drop_m: float  # standing minus seated shoulder (acromion) height
+    thigh_thickness_m: float
+    buttock_knee_m: float
+    buttock_popliteal_m: float
+    popliteal_height_m: float
+    seat_radius_m: float
+
+    @property
+    def thigh_top_m(self) -> float:
+        """Height of the top of the thighs above the floor: the clearance a bench must give."""
+        return self.seat_height_m + self.thigh_thickness_m
+
+
+def default_seat_height_m(stature_m: float) -> float:
+    """The seat height [m] of a chair adjusted to its sitter: popliteal height plus the shoe
+    allowance (feet flat on the floor; Pheasant & Haslegrave 2006)."""
+    return SEATED_FRACTIONS["popliteal_height"] * float(stature_m) + SHOE_ALLOWANCE_M
+
+
+def seated_dimensions(stature_m: float, seat_height_m: float | None = None) -> SeatedDimensions:
+    """Dimensions of a person ``stature_m`` tall [m] sitting on a seat ``seat_height_m`` [m]
+    above the floor (None: :func:`default_seat_height_m`), by :data:`SEATED_FRACTIONS`.
+
+    At a 0.75 m bench (top slab 40 mm thick) the default seat puts the thighs' top at
+    0.343 H + 0.025 m for H = 1.55-1.95 m: 0.56-0.70 m, under the slab's 0.71 m underside.
+    """
+    h = float(stature_m)
+    f = SEATED_FRACTIONS
+    seat = default_seat_height_m(h) if seat_height_m is None else float(seat_height_m)
+    shoulder = seat + f["sitting_shoulder_height"] * h
+    return SeatedDimensions(
+        seat_height_m=seat,
+        shoulder_height_m=shoulder,
+        drop_m=DRILLIS_CONTINI["shoulder_height"] * h - shoulder,
+        thigh_thickness_m=f["thigh_thickness"] * h,
+        buttock_knee_m=f["buttock_knee_length"] * h,
+        buttock_popliteal_m=f["buttock_popliteal_length"] * h,
+        popliteal_height_m=f["popliteal_height"] * h,
+        seat_radius_m=0.5 * f["hip_breadth_sitting"] * h,
     )
 
 
@@ -253,6 +352,63 @@ def _idle_arm(spec: mujoco.MjSpec, torso: mujoco.MjsBody, d: BodyDimensions) -> 
             g.material = "shirt" if "upper" in g.name else "skin"
 
 
+def _seat(spec: mujoco.MjSpec, d: BodyDimensions, s: SeatedDimensions) -> None:
+    """Sit the standing scaled person ``spec`` down: lower the upper body by ``s.drop_m``, make
+    the legs thighs on the seat and shanks to the floor, and add the stool under them."""
+    drop = s.drop_m
+    for body in ("upper_arm", "idle_arm"):
+        b = spec.body(body)
+        b.pos = [b.pos[0], b.pos[1], b.pos[2] - drop]
+    g = spec.geom("torso_geom")
+    top = g.pos[2] + g.size[2] - drop
+    g.size = [g.size[0], g.size[1], 0.5 * (top - s.seat_height_m)]
+    g.pos = [0.0, 0.0, 0.5 * (top + s.seat_height_m)]
+    g = spec.geom("head_geom")
+    g.pos = [g.pos[0], g.pos[1], g.pos[2] - drop]
+    site = spec.site("head")
+    site.pos = [site.pos[0], site.pos[1], site.pos[2] - drop]
+    neck = spec.geom("neck_geom")
+    a = np.array(neck.fromto, dtype=float)
+    a[[2, 5]] -= drop
+    neck.fromto = a.tolist()
+    # Thighs: from the back of the buttocks (the torso's back) to the front of the knees, on
+    # the seat, as thick as the thigh; shanks: from the back of the knee down to the floor.
+    back = -d.torso_half_depth_m
+    knee_front = back + s.buttock_knee_m
+    g = spec.geom("legs_geom")
+    g.size = [0.5 * s.buttock_knee_m, d.hip_half_width_m, 0.5 * s.thigh_thickness_m]
+    g.pos = [back + 0.5 * s.buttock_knee_m, 0.0, s.seat_height_m + 0.5 * s.thigh_thickness_m]
+    torso = spec.body("torso")
+    shank_depth = knee_front - (back + s.buttock_popliteal_m)  # the knee's depth
+    shanks = torso.add_geom(
+        name="shanks_geom",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.5 * shank_depth, d.hip_half_width_m, 0.5 * s.seat_height_m],
+        pos=[knee_front - 0.5 * shank_depth, 0.0, 0.5 * s.seat_height_m],
+    )
+    _collision(shanks)
+    shanks.material = "shirt"
+    # The stool: its seat's back edge under the back of the buttocks.
+    spec.add_material(name="stool", rgba=[0.2, 0.2, 0.22, 1.0])
+    centre_x = back + s.seat_radius_m
+    seat = torso.add_geom(
+        name="stool_seat_geom",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[s.seat_radius_m, 0.5 * _SEAT_THICKNESS_M, 0],
+        pos=[centre_x, 0.0, s.seat_height_m - 0.5 * _SEAT_THICKNESS_M],
+    )
+    column = torso.add_geom(
+        name="stool_column_geom",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[_COLUMN_RADIUS_M, 0.5 * (s.seat_height_m - _SEAT_THICKNESS_M), 0],
+        pos=[centre_x, 0.0, 0.5 * (s.seat_height_m - _SEAT_THICKNESS_M)],
+    )
+    for g in (seat, column):
+        _collision(g)
+        g.material = "stool"
+    spec.add_text(name="posture", data="seated")
+
+
 def _scaled_spec(stature_m: float) -> mujoco.MjSpec:
     d = body_dimensions(stature_m)
     spec = mujoco.MjSpec.from_file(str(human_xml()))
@@ -340,20 +496,44 @@ def mirror_spec(spec: mujoco.MjSpec) -> None:
 
 
 def human_spec(
-    stature_m: float | None = None, handedness: Literal["right", "left"] = "right"
+    stature_m: float | None = None,
+    handedness: Literal["right", "left"] = "right",
+    posture: Literal["standing", "seated"] = "standing",
+    seat_height_m: float | None = None,
 ) -> mujoco.MjSpec:
     """The person's model: the default (``stature_m`` None: ``human.xml`` unchanged) or one
-    scaled to ``stature_m`` [m]; mirrored for a left-hander."""
+    scaled to ``stature_m`` [m], standing or seated on a stool ``seat_height_m`` [m] high
+    (None: adjusted to the sitter, :func:`default_seat_height_m`); mirrored for a
+    left-hander. A seated person needs a stature (the sitting fractions scale with it)."""
     if handedness not in HANDEDNESS:
         raise ValueError(f"handedness must be one of {HANDEDNESS}; got {handedness!r}")
+    if posture not in POSTURES:
+        raise ValueError(f"posture must be one of {POSTURES}; got {posture!r}")
+    if posture == "seated" and stature_m is None:
+        raise ValueError("posture 'seated' needs a stature_m [m] (the default person stands)")
+    if seat_height_m is not None and posture != "seated":
+        raise ValueError(f"seat_height_m is for posture 'seated' only; posture is {posture!r}")
     spec = (
         mujoco.MjSpec.from_file(str(human_xml())) if stature_m is None else _scaled_spec(stature_m)
     )
+    if posture == "seated":
+        assert stature_m is not None
+        _seat(spec, body_dimensions(stature_m), seated_dimensions(stature_m, seat_height_m))
     if handedness == "left":
         mirror_spec(spec)
     if stature_m is not None or handedness != "right":
         spec.add_text(name="handedness", data=handedness)
     return spec
+
+
+def model_posture(model: mujoco.MjModel, prefix: str = "human/") -> str:
+    """The posture a compiled model's person was built with (``standing`` by default)."""
+    for i in range(model.ntext):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, i)
+        if name in (f"{prefix}posture", "posture"):
+            adr, size = model.text_adr[i], model.text_size[i]
+            return bytes(model.text_data[adr : adr + size - 1]).decode()
+    return "standing"
 
 
 def model_handedness(model: mujoco.MjModel, prefix: str = "human/") -> str:

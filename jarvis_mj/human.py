@@ -17,11 +17,13 @@ from enum import Enum
 import mujoco
 import numpy as np
 
+from jarvis_mj.body import model_posture
 from jarvis_mj.errors import ConfigError
 from jarvis_mj.scene import SceneNames
 from perception.checks import Range, check_ranges, check_vector
 
 __all__ = [
+    "CHEST_POSE",
     "MIN_FORWARD_FRAC",
     "HumanBehaviour",
     "HumanPhase",
@@ -32,6 +34,16 @@ __all__ = [
     "solve_arm_ik",
 ]
 
+
+#: Arm joint angles [rad] of the board held at the chest (the start of every reach, and the
+#: "mine!" pose): upper arm forward, elbow folded. Seated at the bench, the shoulder is low
+#: enough that an elbow raised forward dips below the bench top over the bench on its way to
+#: an offer; a seated person keeps the elbow at the side instead (0.3 rad of flexion keeps it
+#: behind the bench's front edge from the torso's centre 15 cm behind that edge).
+CHEST_POSE: dict[str, tuple[float, ...]] = {
+    "standing": (0.9, 0.25, -0.3, 2.3, 0.0, -0.4, 0.0),
+    "seated": (0.3, 0.25, -0.3, 2.3, 0.0, -0.4, 0.0),
+}
 
 #: A person-relative offer puts the hand at least this far [fraction of arm length] in front of
 #: the shoulder (a hand at the side of the body is not an offer).
@@ -321,7 +333,7 @@ class HumanScript:
             self.model, scratch, self.names, retract, retract_rot, q_init=self.q_offer
         )
         # "Mine!": upper arm forward, elbow folded, the hand (and board) pulled back to the chest.
-        self.q_withhold = np.array([0.9, 0.25, -0.3, 2.3, 0.0, -0.4, 0.0])
+        self.q_withhold = np.array(CHEST_POSE[model_posture(self.model, self.names.human_prefix)])
         # Drift: a joint-space offset mapping to drift_amplitude_m of hand motion at the offer.
         self.dq_drift = self._joint_offset(scratch, np.array(b.drift_amplitude_m))
         self.dq_tremor = self._joint_offset(scratch, np.array([0.0, 0.0, 1.0]))
@@ -542,9 +554,19 @@ def offer_problem(
             for g in range(model.ngeom)
         ]
     )
+    if model_posture(model, names.human_prefix) == "seated":
+        mujoco.mj_kinematics(model, data)
+        problem = _seated_body_problem(model, data, ours)
+        if problem is not None:
+            return problem
     poses = [("at the chest", script.initial_q)]
     if not behaviour.withhold:
         poses.append(("offering", script.q_offer))
+        if model_posture(model, names.human_prefix) == "seated":
+            # Seated, the elbow passes close to the bench's edge: the reach's path (a line in
+            # joint space, minimum-jerk in time) is checked too, at tenths of the way.
+            q0, q1 = script.initial_q, script.q_offer
+            poses += [("reaching", q0 + s * (q1 - q0)) for s in np.linspace(0.1, 0.9, 9)]
     for label, q in poses:
         data.qpos[qadr] = q
         place_board_in_hand(model, data, names)
@@ -554,4 +576,31 @@ def offer_problem(
             if c.dist < 0 and ours[c.geom1] != ours[c.geom2]:
                 a, b = model.geom(c.geom1).name, model.geom(c.geom2).name
                 return f"{label}, {a} would be inside {b} ({-c.dist * 1e3:.0f} mm)"
+    return None
+
+
+def _seated_body_problem(
+    model: mujoco.MjModel, data: mujoco.MjData, ours: np.ndarray
+) -> str | None:
+    """A seated person's fixed geoms (torso, thighs, shanks, stool) inside a collidable geom of
+    the cell other than the floor (they stand on it), or None. ``data`` is after kinematics."""
+    fixed = [
+        g
+        for g in range(model.ngeom)
+        if ours[g] and model.body_weldid[model.geom_bodyid[g]] == 0 and model.geom_contype[g]
+    ]
+    cell = [
+        g
+        for g in range(model.ngeom)
+        if not ours[g]
+        and model.geom_bodyid[g] != 0
+        and (model.geom_contype[g] or model.geom_conaffinity[g])
+    ]
+    fromto = np.zeros(6)
+    for a in fixed:
+        for b in cell:
+            dist = mujoco.mj_geomDistance(model, data, a, b, 0.01, fromto)
+            if dist < 0:
+                na, nb = model.geom(a).name, model.geom(b).name
+                return f"seated, {na} would be inside {nb} ({-dist * 1e3:.0f} mm)"
     return None

@@ -78,6 +78,7 @@ class EpisodeResult:
     peak_contact_force_n: float | None = None
     handedness: str = "right"  # the person (jarvis_mj.scene.HumanConfig)
     stature_m: float | None = None  # None: the default person
+    posture: str = "standing"  # the person's (jarvis_mj.scene.HumanConfig)
     # The camera pose the robot ended with (its calibration, corrected by the camera check)
     # against the true one: rotation [deg] and translation [mm]; None without a camera check.
     camera_error_deg: float | None = None
@@ -284,6 +285,7 @@ class Scorer:
             sensing=sensing,
             handedness=self.spec.scene.human.handedness,
             stature_m=self.spec.scene.human.stature_m,
+            posture=self.spec.scene.human.posture,
             variant=self.spec.variant,
             back_offs=dict(sorted(self.back_offs.items())),
             **self.safety.figures(),
