@@ -33,6 +33,15 @@ def score_hypotheses(
     triplet was degenerate. Ties keep the first.
     """
     n_pts = points.shape[0]
+    # the scored points as three contiguous coordinate arrays: the count below is then a
+    # branch-free loop LLVM vectorises (same arithmetic per point, so the same counts)
+    n_score = -(-n_pts // stride)
+    xs = np.empty(n_score)
+    ys = np.empty(n_score)
+    zs = np.empty(n_score)
+    for k in range(n_score):
+        i = k * stride
+        xs[k], ys[k], zs[k] = points[i, 0], points[i, 1], points[i, 2]
     best = -1
     best_n = np.zeros(3)
     best_d = 0.0
@@ -55,9 +64,8 @@ def score_hypotheses(
         nz /= norm
         d = -(nx * points[a, 0] + ny * points[a, 1] + nz * points[a, 2])
         count = 0
-        for i in range(0, n_pts, stride):
-            if abs(nx * points[i, 0] + ny * points[i, 1] + nz * points[i, 2] + d) < threshold:
-                count += 1
+        for k in range(n_score):
+            count += abs(nx * xs[k] + ny * ys[k] + nz * zs[k] + d) < threshold
         if count > best:
             best = count
             best_n[0], best_n[1], best_n[2] = nx, ny, nz
