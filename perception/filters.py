@@ -9,6 +9,8 @@ The skeleton filter lives in :mod:`perception.skeleton`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from perception.types import Plane
@@ -34,24 +36,27 @@ class PlaneFilter:
 
     def reset(self) -> None:
         """Forget the filtered plane."""
-        self._normal: np.ndarray | None = None
+        self._normal: list[float] | None = None
         self._offset = 0.0
 
     def update(self, plane: Plane, centroid: np.ndarray) -> Plane:
         """Filter a new measurement ``plane`` whose support has centroid (3,) [m]."""
-        n, d = plane.normal, plane.offset
+        # 3-vectors as Python floats: numpy's per-call overhead is most of this update
+        n, d = plane.normal.tolist(), plane.offset
         if self._normal is not None:
-            if n @ self._normal < 0.0:
-                n, d = -n, -d
+            f = self._normal
+            if n[0] * f[0] + n[1] * f[1] + n[2] * f[2] < 0.0:
+                n, d = [-n[0], -n[1], -n[2]], -d
+            c = centroid.tolist()
             moved = (
-                n @ self._normal < self.cos_reset
-                or abs(centroid @ self._normal + self._offset) > self.reset_offset_m
+                n[0] * f[0] + n[1] * f[1] + n[2] * f[2] < self.cos_reset
+                or abs(c[0] * f[0] + c[1] * f[1] + c[2] * f[2] + self._offset) > self.reset_offset_m
             )
             if not moved:
                 a = self.smoothing
-                m = a * n + (1.0 - a) * self._normal
-                norm = float(np.linalg.norm(m))
-                n = m / norm
+                m = [a * n[i] + (1.0 - a) * f[i] for i in range(3)]
+                norm = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
+                n = [m[i] / norm for i in range(3)]
                 d = (a * d + (1.0 - a) * self._offset) / norm
         self._normal, self._offset = n, d
-        return Plane(normal=n, offset=d, inlier_count=plane.inlier_count)
+        return Plane(normal=np.array(n), offset=d, inlier_count=plane.inlier_count)

@@ -355,9 +355,11 @@ def clamp_grasp(grasp: GraspFrame, box: Box) -> GraspFrame:
     point up to a few millimetres outside the box; nothing the camera saw of the board lies
     there. Returns ``grasp`` itself when its position is inside.
     """
+    c, h, p = box.center.tolist(), box.half_size.tolist(), grasp.position.tolist()
+    if all(abs(p[i] - c[i]) <= h[i] for i in range(3)):  # inside (boundary included)
+        return grasp
     lo = box.center - box.half_size
     hi = box.center + box.half_size
-    p = grasp.position
-    if bool(np.all(p >= lo)) and bool(np.all(p <= hi)):
-        return grasp
-    return GraspFrame(position=np.minimum(np.maximum(p, lo), hi), rotation=grasp.rotation)
+    return GraspFrame(
+        position=np.minimum(np.maximum(grasp.position, lo), hi), rotation=grasp.rotation
+    )
