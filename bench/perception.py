@@ -63,6 +63,11 @@ def machine() -> dict[str, object]:
     return {"cores": os.cpu_count(), "cpu": model}
 
 
+def _up(cfg: PerceptionConfig) -> np.ndarray | None:
+    """The up vector the Perceiver's AoI uses (None: the paper's elbow→hand offset)."""
+    return np.array(cfg.world_up) if cfg.aoi_heading else None
+
+
 def open3d_pipeline(scene: Scene, cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray]:
     """The Open3D way: (normal (3,), grasp point (3,)) [m]."""
     frame, skel = scene.frame, scene.skeleton
@@ -73,7 +78,7 @@ def open3d_pipeline(scene: Scene, cfg: PerceptionConfig) -> tuple[np.ndarray, np
     cloud = o3d.geometry.PointCloud.create_from_depth_image(
         depth, intr, extrinsic, depth_scale=1.0, depth_trunc=cfg.depth_max_m
     )
-    box = aoi_box(skel.elbow, skel.hand, cfg.aoi_size_m, cfg.aoi_offset_m)
+    box = aoi_box(skel.elbow, skel.hand, cfg.aoi_size_m, cfg.aoi_offset_m, _up(cfg))
     aabb = o3d.geometry.AxisAlignedBoundingBox(
         box.center - box.half_size, box.center + box.half_size
     )
@@ -109,7 +114,9 @@ def measure(
             open3d_pipeline(sc, cfg)
     for sc in scenes:
         if truth_in_aoi:
-            box = aoi_box(sc.skeleton.elbow, sc.skeleton.hand, cfg.aoi_size_m, cfg.aoi_offset_m)
+            box = aoi_box(
+                sc.skeleton.elbow, sc.skeleton.hand, cfg.aoi_size_m, cfg.aoi_offset_m, _up(cfg)
+            )
             truth = sc.true_grasp_point_in(box, cfg.extension_factor, cfg.grasp_reach_margin_m)
         else:
             truth = sc.true_grasp_point(cfg.extension_factor, cfg.grasp_reach_margin_m)

@@ -500,7 +500,11 @@ def select_board(
     (:func:`grow_board` with ``refine_rounds``, or with ``local_optimisation`` False the
     largest component of the plain RANSAC inliers and RANSAC's own least-squares plane;
     components of the inliers' core, :func:`core_component`, with ``core`` > 0);
-    the candidate's points are removed and the next round runs on the rest. Each
+    the candidate's points are removed (with a candidate larger than the AoI or away from
+    the hand, every point in its plane's slab: the other pieces of a bench top or a wall
+    the arm cuts apart) and the next round runs on the rest; a plane whose inliers have no
+    connected body of ``min_plane_inliers`` makes no candidate, its inliers are removed and
+    the next round runs (a bench top grazing the AoI's bottom face). Each
     candidate gets a verdict (``VERDICT_*``): larger than the AoI (cut by opposite faces
     of the box ``lo``–``hi``, or by three, along chords of ``min_chord`` or more, within
     ``face_tol``: :func:`_board_features`), away from the hand
@@ -576,7 +580,12 @@ def select_board(
                 _, vecs = principal(pts, cand, True)
                 axes = vecs[:, 1:].copy()
         if n_cand < max(min_plane_inliers, 3):
-            break
+            # a plane with support but no connected body (a bench top grazing an AoI face,
+            # scattered points): its inliers join no candidate, the next round goes on
+            for j in range(m):
+                if inliers[j]:
+                    left[idx[j]] = False
+            continue
         hand_dist, reach, extent, faces, spans, _ = _board_features(
             pts, cand, normal, offset, axes, lo, hi, hand, forearm, face_tol, min_chord
         )
@@ -588,13 +597,23 @@ def select_board(
             verdict = VERDICT_SMALL
         else:
             verdict = VERDICT_BOARD
-        info[k, 0], info[k, 1], info[k, 2], info[k, 3] = verdict, n_cand, hand_dist, reach
-        info[k, 4], info[k, 5], info[k, 6], info[k, 7] = extent, faces, spans, 0.0
-        normals[k], offsets[k], axes_all[k], reaches[k] = normal, offset, axes, reach
+        c = made  # candidates fill the rows in order; a round may make none
+        info[c, 0], info[c, 1], info[c, 2], info[c, 3] = verdict, n_cand, hand_dist, reach
+        info[c, 4], info[c, 5], info[c, 6], info[c, 7] = extent, faces, spans, 0.0
+        normals[c], offsets[c], axes_all[c], reaches[c] = normal, offset, axes, reach
         for j in range(m):
             if cand[j]:
                 left[idx[j]] = False
-                label[idx[j]] = k
+                label[idx[j]] = c
+        if verdict == VERDICT_SPANS or verdict == VERDICT_AWAY:
+            # a surface that is not the board (a bench top, a wall): its other pieces, cut
+            # apart by the arm, the hand or the robot in front of it, join no later
+            # candidate, so the rounds left go to other planes
+            for j in range(m):
+                if left[idx[j]]:
+                    gap = normal[0] * pts[j, 0] + normal[1] * pts[j, 1] + normal[2] * pts[j, 2]
+                    if abs(gap + offset) < threshold:
+                        left[idx[j]] = False
         made += 1
     if made == 0:
         return SELECT_NO_PLANE, np.zeros(n, np.bool_), np.zeros(3), 0.0, np.zeros((3, 2)), info

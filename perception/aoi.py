@@ -44,14 +44,30 @@ _MIN_Z_M = 1e-6  # a corner at or behind this z [m] in the optical frame is "beh
 _NO_MASK = np.zeros((1, 1), dtype=bool)
 
 
-def aoi_box(elbow: np.ndarray, hand: np.ndarray, size_m: float, offset_m: float) -> Box:
+def aoi_box(
+    elbow: np.ndarray,
+    hand: np.ndarray,
+    size_m: float,
+    offset_m: float,
+    up: np.ndarray | None = None,
+) -> Box:
     """AoI cube of side ``size_m`` [m] centred ``offset_m`` [m] beyond ``hand`` along
-    elbow→hand. ``elbow`` and ``hand`` (3,) [m] must not coincide."""
+    elbow→hand (the paper), or with ``up`` (3,) (the world's unit up vector) along the
+    forearm's heading, elbow→hand with its vertical part removed (ours): the cube stays
+    at the hand's height however steeply the forearm points (a low offer by a standing
+    person points it down by 50–60°, which moved the paper's cube 6 cm down and left a
+    board held above the palm outside it). Within ~6° of vertical the forearm has no
+    heading and elbow→hand is used. ``elbow`` and ``hand`` (3,) [m] must not coincide."""
     hand = np.asarray(hand, float)
     v = hand - np.asarray(elbow, float)
-    u = v / math.sqrt(v @ v)
+    length = math.sqrt(v @ v)
+    if up is not None:
+        flat = v - (v @ up) * up
+        flat_length = math.sqrt(flat @ flat)
+        if flat_length >= 0.1 * length:
+            v, length = flat, flat_length
     half = size_m / 2
-    return Box(center=hand + offset_m * u, half_size=np.array((half, half, half)))
+    return Box(center=hand + (offset_m / length) * v, half_size=np.array((half, half, half)))
 
 
 def camera_from_world(world_from_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

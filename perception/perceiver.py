@@ -137,7 +137,18 @@ class PerceptionConfig:
     """Hand-sphere centre beyond the hand along elbow→hand [m]."""
     aoi_size_m: float = 0.2
     aoi_offset_m: float = 0.07
-    """AoI centre beyond the hand along elbow→hand [m]."""
+    """AoI centre beyond the hand along elbow→hand (``aoi_heading``) [m]."""
+    aoi_heading: bool = True
+    """True (ours): the AoI centre moves ``aoi_offset_m`` along the forearm's heading (its
+    direction with the vertical part removed, ``world_up``) so the cube stays at the hand's
+    height (:func:`perception.aoi.aoi_box`): a board is held in a pinch above or below
+    the palm (up to ~0.4 hand lengths) whatever the forearm's pitch, and in low offers
+    by standing people (forearm 50–60° down) the paper's cube, moved 6 cm down, left the
+    board above its top face (low_offer seeds 1006, 1012). False: along elbow→hand, the
+    paper's "extended from the hand along the elbow-hand line" (§4.1)."""
+    world_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    """The world frame's up direction (against gravity; the robot knows it from its base
+    mounting), for ``aoi_heading``."""
     aoi_sample_spacing_m: float = 0.003
     """The AoI crop samples every k-th pixel, k the integer stride whose footprint at the
     AoI's depth is nearest this (:func:`perception.aoi.sample_stride`) [m]; 0 reads every
@@ -260,6 +271,11 @@ class PerceptionConfig:
         if not np.all(np.isfinite(ref)):
             raise PerceptionError(f"robot_reference must be finite [m]; got {ref}")
         object.__setattr__(self, "robot_reference", tuple(float(v) for v in ref))
+        up = as_vector("world_up", self.world_up)
+        up_norm = float(np.linalg.norm(up))
+        if not (np.all(np.isfinite(up)) and abs(up_norm - 1.0) < 1e-6):
+            raise PerceptionError(f"world_up must be a finite unit (3,) vector; got {up}")
+        object.__setattr__(self, "world_up", tuple(float(v) for v in up))
 
         check_ranges(self, _RANGES, PerceptionError)
         if not self.depth_max_m > self.depth_min_m:
@@ -269,6 +285,7 @@ class PerceptionConfig:
             "skeleton_filter",
             "plane_filter",
             "ransac_local_optimisation",
+            "aoi_heading",
             "board_selection",
             "hand_scaled_tolerances",
         ):
@@ -305,6 +322,7 @@ class Perceiver:
         self._own_rng = rng is None
         self.rng = np.random.default_rng(config.seed) if rng is None else rng
         self._reference = np.array(config.robot_reference)
+        self._up = np.array(config.world_up) if config.aoi_heading else None
         self._skeleton_filter = SkeletonFilter(
             max_jump_m=config.max_joint_jump_m,
             hold_s=config.skeleton_hold_s,
@@ -351,7 +369,7 @@ class Perceiver:
             return None
         if not hand_offered(skel.elbow, skel.hand, self._reference):
             return None
-        return aoi_box(skel.elbow, skel.hand, cfg.aoi_size_m, cfg.aoi_offset_m)
+        return aoi_box(skel.elbow, skel.hand, cfg.aoi_size_m, cfg.aoi_offset_m, self._up)
 
     def _refined(
         self,
@@ -446,7 +464,7 @@ class Perceiver:
         if cfg.hand_sphere:
             sphere = hand_sphere(elbow, hand, cfg.hand_sphere_radius_m, cfg.hand_sphere_offset_m)
         common["hand_sphere"] = sphere
-        box = aoi_box(elbow, hand, cfg.aoi_size_m, cfg.aoi_offset_m)
+        box = aoi_box(elbow, hand, cfg.aoi_size_m, cfg.aoi_offset_m, self._up)
         common["aoi"] = box
         if not hand_offered(elbow, hand, self._reference):
             return done(Status.HAND_NOT_OFFERED, **common)

@@ -16,6 +16,22 @@ def test_aoi_box_centre() -> None:
     np.testing.assert_allclose(box.half_size, [0.1] * 3)
 
 
+def test_aoi_box_along_the_forearms_heading() -> None:
+    """With the world's up vector the centre moves along the forearm's heading, so the cube
+    stays at the hand's height however steeply the forearm points; a (near-)vertical
+    forearm has no heading and keeps elbow→hand."""
+    up = np.array([0.0, 0.0, 1.0])
+    elbow, hand = np.array([1.0, 0.2, 1.2]), np.array([0.85, 0.2, 0.9])  # 63° down
+    box = aoi_box(elbow, hand, 0.2, 0.07, up)
+    np.testing.assert_allclose(box.center, hand + np.array([-0.07, 0.0, 0.0]), atol=1e-12)
+    paper = aoi_box(elbow, hand, 0.2, 0.07)
+    assert paper.center[2] < hand[2] - 0.06  # the paper's cube sinks 6 cm
+    vertical = np.array([0.85, 0.2, 1.2])
+    np.testing.assert_allclose(
+        aoi_box(vertical, hand, 0.2, 0.07, up).center, aoi_box(vertical, hand, 0.2, 0.07).center
+    )
+
+
 def _full_frame_crop(frame: DepthFrame, box: Box, lo: float, hi: float) -> np.ndarray:
     z = frame.depth_m.astype(np.float64)
     z = np.where(np.isfinite(z), z, 0.0)
@@ -76,7 +92,9 @@ def test_strided_crop_reads_the_image_aligned_sample_grid() -> None:
     sc = make_scene(3, dropout=0.1)
     box = aoi_box(sc.skeleton.elbow, sc.skeleton.hand, 0.2, 0.07)
     full = crop_aoi(sc.frame, box, 0.2, 6.0)
-    depth = float((box.center - sc.frame.world_from_camera[:3, 3]) @ sc.frame.world_from_camera[:3, 2])
+    depth = float(
+        (box.center - sc.frame.world_from_camera[:3, 3]) @ sc.frame.world_from_camera[:3, 2]
+    )
     spacing = 2.0 * depth / 525.0  # two pixels' footprint: stride 2
     assert sample_stride(depth, sc.frame.intrinsics, spacing) == 2
     cloud = crop_aoi(sc.frame, box, 0.2, 6.0, sample_spacing_m=spacing)

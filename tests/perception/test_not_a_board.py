@@ -29,7 +29,7 @@ def _check_board_or_not(sc, r) -> None:
         assert np.all(np.abs(g - r.aoi.center) <= r.aoi.half_size + 1e-12)
 
 
-@pytest.mark.parametrize("below", [0.05, 0.08, 0.11, 0.15])
+@pytest.mark.parametrize("below", [0.05, 0.07, 0.09, 0.10, 0.11, 0.13, 0.15])
 def test_hand_above_the_bench_gives_the_board(below: float) -> None:
     oks = 0
     for seed in range(400, 420):
@@ -38,6 +38,27 @@ def test_hand_above_the_bench_gives_the_board(below: float) -> None:
         _check_board_or_not(sc, r)
         oks += r.ok
     assert oks >= 17
+
+
+def test_a_bench_cut_into_pieces_leaves_rounds_for_the_board() -> None:
+    """Bands of pixels without a return (the robot's arm, self-filtered) cut the bench top
+    10 cm below the hand into pieces. A rejected plane takes its whole slab: its pieces do
+    not fill every candidate round and crowd the board out (the board's pixels stay whole)."""
+    oks = 0
+    for seed in range(400, 420):
+        sc = make_hand_scene(seed, bench_below_m=0.10)
+        k, pose = sc.frame.intrinsics, sc.frame.world_from_camera
+        rows, cols = np.mgrid[0 : k.height, 0 : k.width]
+        z = sc.frame.depth_m.astype(np.float64)
+        rays = np.stack([(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones(z.shape)], -1)
+        world = (rays * z[..., None]) @ pose[:3, :3].T + pose[:3, 3]
+        on_board = np.abs((world - sc.board.center) @ sc.board.normal) < 0.02
+        bands = (cols % 40 < 6) | (rows % 40 < 6)
+        mask = bands & ~on_board & (z > 0)
+        r = Perceiver(CFG).update(sc.frame, sc.skeleton, self_mask=mask)
+        _check_board_or_not(sc, r)
+        oks += r.ok
+    assert oks >= 17, oks
 
 
 @pytest.mark.parametrize("behind", [0.03, 0.06, 0.1])
