@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT / "tests" / "perception"))
 
 from synth import Scene, angle_deg, make_adult_hand_scene, make_hand_scene, make_scene  # noqa: E402
 
-from perception import Perceiver, PerceptionConfig, aoi_box  # noqa: E402
+from perception import Box, Perceiver, PerceptionConfig, aoi_box  # noqa: E402
 
 try:
     import open3d as o3d
@@ -63,9 +63,16 @@ def machine() -> dict[str, object]:
     return {"cores": os.cpu_count(), "cpu": model}
 
 
-def _up(cfg: PerceptionConfig) -> np.ndarray | None:
-    """The up vector the Perceiver's AoI uses (None: the paper's elbow→hand offset)."""
-    return np.array(cfg.world_up) if cfg.aoi_heading else None
+def _aoi(cfg: PerceptionConfig, elbow: np.ndarray, hand: np.ndarray) -> Box:
+    """The AoI the Perceiver crops for this (filter-free) skeleton."""
+    return aoi_box(
+        elbow,
+        hand,
+        cfg.aoi_size_m,
+        cfg.aoi_offset_m,
+        np.array(cfg.world_up),
+        cfg.aoi_max_vertical_offset_m,
+    )
 
 
 def open3d_pipeline(scene: Scene, cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -78,7 +85,7 @@ def open3d_pipeline(scene: Scene, cfg: PerceptionConfig) -> tuple[np.ndarray, np
     cloud = o3d.geometry.PointCloud.create_from_depth_image(
         depth, intr, extrinsic, depth_scale=1.0, depth_trunc=cfg.depth_max_m
     )
-    box = aoi_box(skel.elbow, skel.hand, cfg.aoi_size_m, cfg.aoi_offset_m, _up(cfg))
+    box = _aoi(cfg, skel.elbow, skel.hand)
     aabb = o3d.geometry.AxisAlignedBoundingBox(
         box.center - box.half_size, box.center + box.half_size
     )
@@ -114,9 +121,7 @@ def measure(
             open3d_pipeline(sc, cfg)
     for sc in scenes:
         if truth_in_aoi:
-            box = aoi_box(
-                sc.skeleton.elbow, sc.skeleton.hand, cfg.aoi_size_m, cfg.aoi_offset_m, _up(cfg)
-            )
+            box = _aoi(cfg, sc.skeleton.elbow, sc.skeleton.hand)
             truth = sc.true_grasp_point_in(box, cfg.extension_factor, cfg.grasp_reach_margin_m)
         else:
             truth = sc.true_grasp_point(cfg.extension_factor, cfg.grasp_reach_margin_m)

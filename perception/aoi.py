@@ -50,24 +50,24 @@ def aoi_box(
     size_m: float,
     offset_m: float,
     up: np.ndarray | None = None,
+    max_vertical_m: float = math.inf,
 ) -> Box:
     """AoI cube of side ``size_m`` [m] centred ``offset_m`` [m] beyond ``hand`` along
-    elbow→hand (the paper), or with ``up`` (3,) (the world's unit up vector) along the
-    forearm's heading, elbow→hand with its vertical part removed (ours): the cube stays
-    at the hand's height however steeply the forearm points (a low offer by a standing
-    person points it down by 50–60°, which moved the paper's cube 6 cm down and left a
-    board held above the palm outside it). Within ~6° of vertical the forearm has no
-    heading and elbow→hand is used. ``elbow`` and ``hand`` (3,) [m] must not coincide."""
+    elbow→hand (the paper), with the vertical part of that move (along ``up`` (3,), the
+    world's unit up vector) capped at ``max_vertical_m`` [m] (ours): a board is held flat
+    or tilted in a pinch above or below the palm whatever the forearm's pitch, and a low
+    offer by a standing person points the forearm 50–60° down, which moved the paper's cube
+    6 cm down and left a board held above the palm outside it. ``elbow`` and ``hand`` (3,)
+    [m] must not coincide."""
     hand = np.asarray(hand, float)
     v = hand - np.asarray(elbow, float)
-    length = math.sqrt(v @ v)
+    move = (offset_m / math.sqrt(v @ v)) * v
     if up is not None:
-        flat = v - (v @ up) * up
-        flat_length = math.sqrt(flat @ flat)
-        if flat_length >= 0.1 * length:
-            v, length = flat, flat_length
+        rise = float(move @ up)
+        capped = min(max(rise, -max_vertical_m), max_vertical_m)
+        move = move + (capped - rise) * up
     half = size_m / 2
-    return Box(center=hand + (offset_m / length) * v, half_size=np.array((half, half, half)))
+    return Box(center=hand + move, half_size=np.array((half, half, half)))
 
 
 def camera_from_world(world_from_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

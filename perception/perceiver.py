@@ -94,6 +94,7 @@ _RANGES: dict[str, Range] = {
     "hand_sphere_offset_m": _NON_NEGATIVE,
     "aoi_offset_m": _NON_NEGATIVE,
     "aoi_sample_spacing_m": _NON_NEGATIVE,
+    "aoi_max_vertical_offset_m": _NON_NEGATIVE,
     "min_target_extent_m": _NON_NEGATIVE,
     "grasp_edge_band_m": _NON_NEGATIVE,
     "skeleton_smoothing": _UNIT,
@@ -137,18 +138,21 @@ class PerceptionConfig:
     """Hand-sphere centre beyond the hand along elbow→hand [m]."""
     aoi_size_m: float = 0.2
     aoi_offset_m: float = 0.07
-    """AoI centre beyond the hand along elbow→hand (``aoi_heading``) [m]."""
-    aoi_heading: bool = True
-    """True (ours): the AoI centre moves ``aoi_offset_m`` along the forearm's heading (its
-    direction with the vertical part removed, ``world_up``) so the cube stays at the hand's
-    height (:func:`perception.aoi.aoi_box`): a board is held in a pinch above or below
-    the palm (up to ~0.4 hand lengths) whatever the forearm's pitch, and in low offers
-    by standing people (forearm 50–60° down) the paper's cube, moved 6 cm down, left the
-    board above its top face (low_offer seeds 1006, 1012). False: along elbow→hand, the
-    paper's "extended from the hand along the elbow-hand line" (§4.1)."""
+    """AoI centre beyond the hand along elbow→hand [m] (its vertical part capped:
+    ``aoi_max_vertical_offset_m``)."""
+    aoi_max_vertical_offset_m: float = 0.03
+    """The vertical part (along ``world_up``) of the AoI centre's move beyond the hand is
+    capped at this [m] (:func:`perception.aoi.aoi_box`); ``aoi_offset_m`` or more: the
+    paper's cube, "extended from the hand along the elbow-hand line" (§4.1). A board's
+    plane passes within ~0.4 hand lengths (~7 cm) of the hand point, above or below it,
+    whatever the forearm's pitch: in low offers by standing people (forearm 50–60° down)
+    the paper's cube sank 6 cm and left the board, held flat above the palm, outside its
+    top face (low_offer seeds 1006, 1012); capped at 3 cm the cube's top stays 7 cm above
+    the hand. Removing the vertical part altogether cut off boards that do extend along a
+    pitched forearm (synthetic 1.5 m frames: normal p95 1.27° -> 1.72°)."""
     world_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     """The world frame's up direction (against gravity; the robot knows it from its base
-    mounting), for ``aoi_heading``."""
+    mounting), for ``aoi_max_vertical_offset_m``."""
     aoi_sample_spacing_m: float = 0.003
     """The AoI crop samples every k-th pixel, k the integer stride whose footprint at the
     AoI's depth is nearest this (:func:`perception.aoi.sample_stride`) [m]; 0 reads every
@@ -285,7 +289,6 @@ class PerceptionConfig:
             "skeleton_filter",
             "plane_filter",
             "ransac_local_optimisation",
-            "aoi_heading",
             "board_selection",
             "hand_scaled_tolerances",
         ):
@@ -322,7 +325,7 @@ class Perceiver:
         self._own_rng = rng is None
         self.rng = np.random.default_rng(config.seed) if rng is None else rng
         self._reference = np.array(config.robot_reference)
-        self._up = np.array(config.world_up) if config.aoi_heading else None
+        self._up = np.array(config.world_up)
         self._skeleton_filter = SkeletonFilter(
             max_jump_m=config.max_joint_jump_m,
             hold_s=config.skeleton_hold_s,
@@ -369,7 +372,14 @@ class Perceiver:
             return None
         if not hand_offered(skel.elbow, skel.hand, self._reference):
             return None
-        return aoi_box(skel.elbow, skel.hand, cfg.aoi_size_m, cfg.aoi_offset_m, self._up)
+        return aoi_box(
+            skel.elbow,
+            skel.hand,
+            cfg.aoi_size_m,
+            cfg.aoi_offset_m,
+            self._up,
+            cfg.aoi_max_vertical_offset_m,
+        )
 
     def _refined(
         self,
@@ -464,7 +474,9 @@ class Perceiver:
         if cfg.hand_sphere:
             sphere = hand_sphere(elbow, hand, cfg.hand_sphere_radius_m, cfg.hand_sphere_offset_m)
         common["hand_sphere"] = sphere
-        box = aoi_box(elbow, hand, cfg.aoi_size_m, cfg.aoi_offset_m, self._up)
+        box = aoi_box(
+            elbow, hand, cfg.aoi_size_m, cfg.aoi_offset_m, self._up, cfg.aoi_max_vertical_offset_m
+        )
         common["aoi"] = box
         if not hand_offered(elbow, hand, self._reference):
             return done(Status.HAND_NOT_OFFERED, **common)

@@ -16,19 +16,19 @@ def test_aoi_box_centre() -> None:
     np.testing.assert_allclose(box.half_size, [0.1] * 3)
 
 
-def test_aoi_box_along_the_forearms_heading() -> None:
-    """With the world's up vector the centre moves along the forearm's heading, so the cube
-    stays at the hand's height however steeply the forearm points; a (near-)vertical
-    forearm has no heading and keeps elbow→hand."""
+def test_aoi_box_vertical_move_is_capped() -> None:
+    """With the world's up vector the vertical part of the centre's move is capped, so a
+    steep forearm does not sink the cube; the horizontal part stays the paper's."""
     up = np.array([0.0, 0.0, 1.0])
     elbow, hand = np.array([1.0, 0.2, 1.2]), np.array([0.85, 0.2, 0.9])  # 63° down
-    box = aoi_box(elbow, hand, 0.2, 0.07, up)
-    np.testing.assert_allclose(box.center, hand + np.array([-0.07, 0.0, 0.0]), atol=1e-12)
     paper = aoi_box(elbow, hand, 0.2, 0.07)
     assert paper.center[2] < hand[2] - 0.06  # the paper's cube sinks 6 cm
-    vertical = np.array([0.85, 0.2, 1.2])
+    box = aoi_box(elbow, hand, 0.2, 0.07, up, 0.03)
+    np.testing.assert_allclose(box.center[2], hand[2] - 0.03, atol=1e-12)
+    np.testing.assert_allclose(box.center[:2], paper.center[:2], atol=1e-12)
+    flat = np.array([1.1, 0.2, 0.92])  # a shallow forearm moves less than the cap
     np.testing.assert_allclose(
-        aoi_box(vertical, hand, 0.2, 0.07, up).center, aoi_box(vertical, hand, 0.2, 0.07).center
+        aoi_box(flat, hand, 0.2, 0.07, up, 0.03).center, aoi_box(flat, hand, 0.2, 0.07).center
     )
 
 

@@ -112,7 +112,14 @@ def test_candidates_are_reported_and_the_board_reaches_furthest() -> None:
 
     sc = make_hand_scene(3, board_size_m=(0.07, 0.06), palm_roll_deg=0.0)
     sk = sc.skeleton
-    box = aoi_box(sk.elbow, sk.hand, CFG.aoi_size_m, CFG.aoi_offset_m, np.array(CFG.world_up))
+    box = aoi_box(
+        sk.elbow,
+        sk.hand,
+        CFG.aoi_size_m,
+        CFG.aoi_offset_m,
+        np.array(CFG.world_up),
+        CFG.aoi_max_vertical_offset_m,
+    )
     cloud = crop_aoi(sc.frame, box, CFG.depth_min_m, CFG.depth_max_m)
     assert cloud is not None
     seg = segment_board(
