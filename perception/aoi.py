@@ -53,21 +53,27 @@ def aoi_box(
     max_vertical_m: float = math.inf,
 ) -> Box:
     """AoI cube of side ``size_m`` [m] centred ``offset_m`` [m] beyond ``hand`` along
-    elbow→hand (the paper), with the vertical part of that move (along ``up`` (3,), the
-    world's unit up vector) capped at ``max_vertical_m`` [m] (ours): a board is held flat
-    or tilted in a pinch above or below the palm whatever the forearm's pitch, and a low
-    offer by a standing person points the forearm 50–60° down, which moved the paper's cube
-    6 cm down and left a board held above the palm outside it. ``elbow`` and ``hand`` (3,)
-    [m] must not coincide."""
+    elbow→hand (the paper); with ``up`` (3,) (the world's unit up vector) and a vertical
+    part of that move beyond ``max_vertical_m`` [m], the box that also holds the cube whose
+    move has its vertical part capped there (ours): taller than a cube by the excess.
+
+    A board's plane passes within ~0.4 hand lengths of the hand point, above or below it,
+    whatever the forearm's pitch. A low offer by a standing person points the forearm
+    50–60° down: the paper's cube sank 6 cm and left a board held flat above the palm
+    outside its top face, while a board that does extend along a pitched forearm needs the
+    paper's bottom face. ``elbow`` and ``hand`` (3,) [m] must not coincide."""
     hand = np.asarray(hand, float)
     v = hand - np.asarray(elbow, float)
     move = (offset_m / math.sqrt(v @ v)) * v
+    half = np.full(3, size_m / 2)
+    lo = hi = hand + move
     if up is not None:
         rise = float(move @ up)
         capped = min(max(rise, -max_vertical_m), max_vertical_m)
-        move = move + (capped - rise) * up
-    half = size_m / 2
-    return Box(center=hand + move, half_size=np.array((half, half, half)))
+        if capped != rise:
+            other = hand + move + (capped - rise) * up
+            lo, hi = np.minimum(lo, other), np.maximum(hi, other)
+    return Box(center=0.5 * (lo + hi), half_size=half + 0.5 * (hi - lo))
 
 
 def camera_from_world(world_from_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

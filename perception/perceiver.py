@@ -141,15 +141,17 @@ class PerceptionConfig:
     """AoI centre beyond the hand along elbow→hand [m] (its vertical part capped:
     ``aoi_max_vertical_offset_m``)."""
     aoi_max_vertical_offset_m: float = 0.03
-    """The vertical part (along ``world_up``) of the AoI centre's move beyond the hand is
-    capped at this [m] (:func:`perception.aoi.aoi_box`); ``aoi_offset_m`` or more: the
-    paper's cube, "extended from the hand along the elbow-hand line" (§4.1). A board's
+    """When the vertical part (along ``world_up``) of the AoI centre's move beyond the hand
+    exceeds this [m], the AoI also holds the cube whose move is capped here: a box taller
+    than the cube by the excess (:func:`perception.aoi.aoi_box`); ``aoi_offset_m`` or more:
+    the paper's cube, "extended from the hand along the elbow-hand line" (§4.1). A board's
     plane passes within ~0.4 hand lengths (~7 cm) of the hand point, above or below it,
     whatever the forearm's pitch: in low offers by standing people (forearm 50–60° down)
     the paper's cube sank 6 cm and left the board, held flat above the palm, outside its
-    top face (low_offer seeds 1006, 1012); capped at 3 cm the cube's top stays 7 cm above
-    the hand. Removing the vertical part altogether cut off boards that do extend along a
-    pitched forearm (synthetic 1.5 m frames: normal p95 1.27° -> 1.72°)."""
+    top face (low_offer seeds 1006, 1012). Moving the cube instead cut off boards that do
+    extend along a pitched forearm (people seed 5011: the grasp 5 cm short of the edge,
+    the board dropped; removing the vertical part altogether: synthetic 1.5 m frames'
+    normal p95 1.27° -> 1.72°)."""
     world_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     """The world frame's up direction (against gravity; the robot knows it from its base
     mounting), for ``aoi_max_vertical_offset_m``."""

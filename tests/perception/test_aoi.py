@@ -16,20 +16,24 @@ def test_aoi_box_centre() -> None:
     np.testing.assert_allclose(box.half_size, [0.1] * 3)
 
 
-def test_aoi_box_vertical_move_is_capped() -> None:
-    """With the world's up vector the vertical part of the centre's move is capped, so a
-    steep forearm does not sink the cube; the horizontal part stays the paper's."""
+def test_aoi_box_grows_up_when_the_forearm_is_steep() -> None:
+    """With the world's up vector a steep forearm's AoI also holds the cube whose vertical
+    move is capped: the paper's cube's bottom face and the capped cube's top face; a
+    shallow forearm keeps the paper's cube."""
     up = np.array([0.0, 0.0, 1.0])
     elbow, hand = np.array([1.0, 0.2, 1.2]), np.array([0.85, 0.2, 0.9])  # 63° down
     paper = aoi_box(elbow, hand, 0.2, 0.07)
     assert paper.center[2] < hand[2] - 0.06  # the paper's cube sinks 6 cm
     box = aoi_box(elbow, hand, 0.2, 0.07, up, 0.03)
-    np.testing.assert_allclose(box.center[2], hand[2] - 0.03, atol=1e-12)
-    np.testing.assert_allclose(box.center[:2], paper.center[:2], atol=1e-12)
+    lo, hi = box.center - box.half_size, box.center + box.half_size
+    p_lo = paper.center - paper.half_size
+    np.testing.assert_allclose(lo, p_lo, atol=1e-12)
+    np.testing.assert_allclose(hi[2], hand[2] - 0.03 + 0.1, atol=1e-12)
+    np.testing.assert_allclose(hi[:2], (paper.center + paper.half_size)[:2], atol=1e-12)
     flat = np.array([1.1, 0.2, 0.92])  # a shallow forearm moves less than the cap
-    np.testing.assert_allclose(
-        aoi_box(flat, hand, 0.2, 0.07, up, 0.03).center, aoi_box(flat, hand, 0.2, 0.07).center
-    )
+    a, b = aoi_box(flat, hand, 0.2, 0.07, up, 0.03), aoi_box(flat, hand, 0.2, 0.07)
+    np.testing.assert_allclose(a.center, b.center)
+    np.testing.assert_allclose(a.half_size, b.half_size)
 
 
 def _full_frame_crop(frame: DepthFrame, box: Box, lo: float, hi: float) -> np.ndarray:
