@@ -526,21 +526,21 @@ def human_spec(
     return spec
 
 
-def model_posture(model: mujoco.MjModel, prefix: str = "human/") -> str:
-    """The posture a compiled model's person was built with (``standing`` by default)."""
+def _model_text(model: mujoco.MjModel, key: str, prefix: str, default: str) -> str:
+    """The text element ``key`` (or ``prefix + key``) a compiled model's person carries."""
     for i in range(model.ntext):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, i)
-        if name in (f"{prefix}posture", "posture"):
+        if name in (f"{prefix}{key}", key):
             adr, size = model.text_adr[i], model.text_size[i]
             return bytes(model.text_data[adr : adr + size - 1]).decode()
-    return "standing"
+    return default
+
+
+def model_posture(model: mujoco.MjModel, prefix: str = "human/") -> str:
+    """The posture a compiled model's person was built with (``standing`` by default)."""
+    return _model_text(model, "posture", prefix, "standing")
 
 
 def model_handedness(model: mujoco.MjModel, prefix: str = "human/") -> str:
     """The handedness a compiled model's person was built with (``right`` by default)."""
-    for i in range(model.ntext):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, i)
-        if name in (f"{prefix}handedness", "handedness"):
-            adr, size = model.text_adr[i], model.text_size[i]
-            return bytes(model.text_data[adr : adr + size - 1]).decode()
-    return "right"
+    return _model_text(model, "handedness", prefix, "right")

@@ -8,26 +8,29 @@ or the test's temp dir). The batch runs in the default (window) sensing mode.
 
 Thresholds. Issue 5's goals are nominal >= 95%; tilted, boards, drift, noisy_skeleton,
 noisy_depth, withdraw >= 90%; withhold and no_release 100% correct behaviour; issues 15-18 add
-cameras, drift_approach, steep and people >= 95%, low_offer >= 90%. Measured over 30 seeds
-(README, "Measured figures"; "measured" below), boards (about 87%) and steep (about 83%) do not
-meet theirs; a regression test that fails on today's code guards nothing, so those two are
-guarded at a threshold the current code clears with room (:data:`GOALS` keeps the goals; the
-README's known limits say which are unmet).
+cameras, drift_approach, steep and people >= 95%, low_offer >= 90%. Measured (README, "Measured
+figures", plus this batch; "measured" below), only steep (about 89%: boards offered edge-on to
+the camera) does not meet its goal; a regression test that fails on today's code guards
+nothing, so it is guarded at a threshold the current code clears with room (:data:`GOALS` keeps
+the goals; the README's known limits say which are unmet).
 
 How many episodes (issue 14). A system whose true rate is 15 points below a threshold passes
 with probability ``P(K >= ceil(threshold * n))``, ``K ~ Binomial(n, threshold - 0.15)``:
 
 * nominal, 0.95 over 20 (true 0.80): passes with P(K >= 19) = 0.069, fails with 93%;
 * drift, noisy_*, withdraw: 0.90 over 20 (true 0.75): P(K >= 18) = 0.091, fails with 91%;
-* cameras, people, drift_approach: as nominal;
+* drift_approach: as nominal;
 * tilted, low_offer: as drift;
-* boards, steep: 0.70 over 40 (true 0.55): P(K >= 28) = 0.039, fails with 96%;
+* boards: 0.90 over 40 (true 0.75): P(K >= 36) = 0.016, fails with 98%;
+* steep: 0.75 over 40 (true 0.60): P(K >= 30) = 0.035, fails with 96%;
+* cameras, people: 0.95 over 40 (true 0.80): P(K >= 38) = 0.008, fails with 99% (over 20 a
+  system at their measured 0.986 would fail by chance with 3%, at 0.98 with 6%);
 * withhold, no_release, 1.0 over 15 (true 0.85): P(K = 15) = 0.087, fails with 91%.
 
 ``test_the_batch_has_the_power_it_claims`` recomputes them. A system at its measured rate is
 not flagged by chance: ``test_a_system_at_its_measured_rate_passes`` bounds that probability
 (<= 5%; 0.7% for a 0.98 scenario at 0.90). At 10 episodes, the earlier size, a system at 0.75
-passed a 0.90 threshold 24% of the time. The 310 episodes take about 8 minutes on 2 cores;
+passed a 0.90 threshold 24% of the time. The 350 episodes take about 9 minutes on 2 cores;
 the batch is marked ``slow`` (``pytest -m "not slow"`` skips it locally; CI runs it).
 """
 
@@ -44,22 +47,22 @@ from jarvis_mj.evaluate import format_table, run_batch, summarize
 SHORTFALL = 0.15  # the drop below a threshold the batch must catch ...
 POWER = 0.90  # ... with at least this probability
 FALSE_ALARM = 0.05  # the most a system at its measured rate may fail by chance
-# scenario: (threshold, episodes, success rate measured over 30 seeds in window sensing;
-# cameras and people also over the 40-120 seeds of their issues)
+# scenario: (threshold, episodes, success rate measured: the README's 30 seeds (5000-5029)
+# and this batch's own seeds (1000+), window sensing, the code of 2026-12-16's last session)
 CASES: dict[str, tuple[float, int, float]] = {
     "nominal": (0.95, 20, 1.00),
-    "tilted": (0.90, 20, 0.967),
-    "boards": (0.70, 40, 0.867),
+    "tilted": (0.90, 20, 0.98),
+    "boards": (0.90, 40, 0.971),
     "drift": (0.90, 20, 1.00),
     "noisy_skeleton": (0.90, 20, 1.00),
-    "noisy_depth": (0.90, 20, 0.967),
+    "noisy_depth": (0.90, 20, 1.00),
     "withhold": (1.0, 15, 1.00),
     "no_release": (1.0, 15, 1.00),
     "withdraw": (0.90, 20, 1.00),
-    "steep": (0.70, 40, 0.833),
-    "people": (0.95, 20, 1.00),
-    "cameras": (0.95, 20, 0.986),
-    "low_offer": (0.90, 20, 1.00),
+    "steep": (0.75, 40, 0.886),
+    "people": (0.95, 40, 0.986),
+    "cameras": (0.95, 40, 0.986),
+    "low_offer": (0.90, 20, 0.986),
     "drift_approach": (0.95, 20, 1.00),
 }
 WITHDRAWING = {"withdraw"}  # the scenarios whose person pulls the board back
