@@ -52,8 +52,8 @@ def aoi_box(
     up: np.ndarray | None = None,
     max_vertical_m: float = math.inf,
 ) -> Box:
-    """AoI cube of side ``size_m`` [m] centred ``offset_m`` [m] beyond ``hand`` along
-    elbow→hand (the paper); with ``up`` (3,) (the world's unit up vector) and a vertical
+    """AoI box: the cube of side ``size_m`` [m] centred ``offset_m`` [m] beyond ``hand``
+    along elbow→hand (the paper); with ``up`` (3,) (the world's unit up vector) and a vertical
     part of that move beyond ``max_vertical_m`` [m], the box that also holds the cube whose
     move has its vertical part capped there (ours): taller than a cube by the excess.
 

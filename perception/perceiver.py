@@ -138,8 +138,8 @@ class PerceptionConfig:
     """Hand-sphere centre beyond the hand along elbow→hand [m]."""
     aoi_size_m: float = 0.2
     aoi_offset_m: float = 0.07
-    """AoI centre beyond the hand along elbow→hand [m] (its vertical part capped:
-    ``aoi_max_vertical_offset_m``)."""
+    """AoI centre beyond the hand along elbow→hand [m] (with a steep forearm the box also
+    holds the cube of ``aoi_max_vertical_offset_m``)."""
     aoi_max_vertical_offset_m: float = 0.03
     """When the vertical part (along ``world_up``) of the AoI centre's move beyond the hand
     exceeds this [m], the AoI also holds the cube whose move is capped here: a box taller
@@ -396,8 +396,9 @@ class Perceiver:
     ) -> GraspFrame:
         """``grasp``, found on the strided crop's board points ``target``, with its edge
         point found again among the full-resolution pixels within
-        :data:`_REFINE_RADIUS_SPACINGS` ``aoi_sample_spacing_m`` of it that lie in the plane's RANSAC slab (:func:`perception.grasp.refine_grasp_unchecked`);
-        unchanged when fewer than 3 such pixels are seen."""
+        :data:`_REFINE_RADIUS_SPACINGS` × ``aoi_sample_spacing_m`` of it that lie in the
+        plane's RANSAC slab (:func:`perception.grasp.refine_grasp_unchecked`); unchanged
+        when fewer than 3 such pixels are seen."""
         cfg = self.config
         spacing = cfg.aoi_sample_spacing_m
         local = crop_near_unchecked(
