@@ -272,6 +272,8 @@ class Episode:
         if last_cmd is not None and command.phase != last_cmd.phase:
             why = f" ({command.reason})" if command.reason else ""
             self._event(observer, f"phase: {command.phase.name}{why}")
+        if command.wait and (last_cmd is None or command.wait != last_cmd.wait):
+            self._event(observer, f"waiting: {command.wait}")  # why WAIT does not set out
         self.last_command = command
         return command
 

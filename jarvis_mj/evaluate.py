@@ -384,6 +384,18 @@ class ScenarioSummary:
     """Times the controller entered BACK_OFF, by reason, over the scenario's episodes."""
     left_handed: tuple[int, int] = (0, 0)
     """(successes, episodes) of the left-handed people among them."""
+    timeout_waits: dict[str, int] = dataclasses.field(default_factory=dict)
+    """Of the episodes that timed out in WAIT, how many by why the robot waited longest
+    (their records' ``wait_s``)."""
+
+
+def wait_cause(record: dict[str, Any]) -> str | None:
+    """Why an episode that timed out in WAIT waited: the cause with the most seconds in its
+    ``wait_s`` (None for other episodes, or records without it)."""
+    waits = record.get("wait_s") or {}
+    if record.get("outcome") != "timeout" or record.get("final_phase") != "WAIT" or not waits:
+        return None
+    return max(sorted(waits), key=lambda why: waits[why])
 
 
 def _mean(xs: list[float]) -> float | None:
@@ -408,6 +420,11 @@ def summarize(records: list[dict[str, Any]]) -> list[ScenarioSummary]:
             for why, c in (r.get("back_offs") or {}).items():
                 backs[why] = backs.get(why, 0) + int(c)
         lefts = [r for r in rs if r.get("handedness") == "left"]
+        waits: dict[str, int] = {}
+        for r in rs:
+            why = wait_cause(r)
+            if why is not None:
+                waits[why] = waits.get(why, 0) + 1
 
         def pct(key: str, which: str, rs: list[dict[str, Any]] = rs) -> float | None:
             vals = [r[key][which] for r in rs if r.get(key) and r[key].get(which) is not None]
@@ -431,6 +448,7 @@ def summarize(records: list[dict[str, Any]]) -> list[ScenarioSummary]:
                 ik_p99_ms=pct("ik_ms", "p99"),
                 back_offs=dict(sorted(backs.items())),
                 left_handed=(sum(1 for r in lefts if r.get("success")), len(lefts)),
+                timeout_waits=dict(sorted(waits.items(), key=lambda kv: (-kv[1], kv[0]))),
             )
         )
     return out
@@ -454,6 +472,8 @@ def format_table(summaries: list[ScenarioSummary]) -> str:
     rows = []
     for s in summaries:
         fails = ", ".join(f"{o} {c}" for o, c in s.outcomes.items() if o != "success") or "-"
+        if s.timeout_waits:
+            fails += " (in WAIT: " + ", ".join(f"{w} {c}" for w, c in s.timeout_waits.items()) + ")"
         backs = ", ".join(f"{why} {c}" for why, c in s.back_offs.items()) or "-"
         clear = None if s.worst_clearance_m is None else 1000 * s.worst_clearance_m
         left = f" {s.left_handed[0]}/{s.left_handed[1]} |" if lefties else ""

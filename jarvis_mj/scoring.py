@@ -72,6 +72,8 @@ class EpisodeResult:
     sensing: str = "full"
     variant: str = "ours"
     back_offs: dict[str, int] = field(default_factory=dict)  # {reason: times entered}
+    # {why: seconds} the robot spent in WAIT, by planner.types.Command.wait
+    wait_s: dict[str, float] = field(default_factory=dict)
     # Ground-truth safety figures (jarvis_mj.safety); None when the robot never came close.
     peak_speed_within_10cm_m_s: float | None = None
     peak_speed_within_30cm_m_s: float | None = None
@@ -139,6 +141,7 @@ class Scorer:
         self.phase = Phase.WAIT
         self.cycles = 0
         self.back_offs: dict[str, int] = {}
+        self.wait_cycles: dict[str, int] = {}  # WAIT cycles by Command.wait
         self.safety = SafetyMonitor(world)
         self._fromto = np.zeros(6)
 
@@ -236,6 +239,8 @@ class Scorer:
         if command.phase is Phase.BACK_OFF and self.phase is not Phase.BACK_OFF:
             why = str(command.reason) or "unknown"
             self.back_offs[why] = self.back_offs.get(why, 0) + 1
+        if command.phase is Phase.WAIT and command.wait:
+            self.wait_cycles[command.wait] = self.wait_cycles.get(command.wait, 0) + 1
         self.phase = command.phase
         self.clearance_m = self._clearance()  # this cycle's, for observers too
         self.min_clearance = min(self.min_clearance, self.clearance_m)
@@ -288,6 +293,10 @@ class Scorer:
             posture=self.spec.scene.human.posture,
             variant=self.spec.variant,
             back_offs=dict(sorted(self.back_offs.items())),
+            wait_s={
+                why: round(c / self.spec.camera_rate_hz, 3)
+                for why, c in sorted(self.wait_cycles.items())
+            },
             **self.safety.figures(),
             **self._camera_error(camera_estimate),
         )

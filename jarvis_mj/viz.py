@@ -15,7 +15,8 @@
 * ``world/robot/tcp_path`` and ``world/planner/tcp_target`` — where the gripper went and where
   the controller aimed it;
 * ``metrics/*`` — scalars (true and perceived clearance, perception and IK time, gripper);
-* ``events`` — phase changes, perception status changes, contacts and the outcome.
+* ``events`` — phase changes, why the robot waits (``Command.wait``), perception status
+  changes, contacts and the outcome.
 
 The episode calls the observer only when one is given, so a run without a recorder costs
 nothing here. Every recorder writes to its own :class:`rerun.RecordingStream`, so several

@@ -265,7 +265,24 @@ class HandoffController:
             ik_ms=(time.perf_counter() - start) * 1e3,
             tcp_target=target,
             clearance_m=float(clearance),
+            wait=self._wait_cause(result, t) if phase is Phase.WAIT else "",
         )
+
+    def _wait_cause(self, result: PerceptionResult | None, t: float) -> str:
+        """Why the robot stays in WAIT this cycle (:attr:`planner.types.Command.wait`)."""
+        if result is None:
+            return "no_perception"
+        if not result.ok:
+            return str(result.status.value)
+        chooser = self.grasp_set
+        if chooser is not None and chooser.all_out:
+            counts: dict[str, int] = {}
+            for score in chooser.scores:
+                if score.excluded:
+                    counts[score.excluded] = counts.get(score.excluded, 0) + 1
+            if counts:
+                return "grasp_set_" + max(sorted(counts), key=lambda why: counts[why])
+        return self.machine.wait_cause(t) or "offer"
 
     def _member_offer(self, result: PerceptionResult | None, t: float) -> PerceptionResult | None:
         """This cycle's perception with its grasp replaced by the chosen member of the grasp

@@ -347,20 +347,43 @@ class HandoffMachine:
     def offer_available(self, t: float) -> bool:
         """A settled offer that was not just missed, and not one given up on (forgets a
         rejected target once the offer has moved ``new_offer_distance_m`` from it)."""
+        if self.wait_cause(t):
+            return False
+        att = self.attempts
+        if att.rejected is not None and self._new_target():
+            att.rejected, att.retries = None, 0
+        return True
+
+    def _new_target(self) -> bool:
+        """The target moved ``new_offer_distance_m`` from the rejected one."""
+        rejected, position = self.attempts.rejected, self.target.position
+        if rejected is None or position is None:
+            return False
+        return bool(np.linalg.norm(position - rejected) > self.config.new_offer_distance_m)
+
+    def wait_cause(self, t: float) -> str:
+        """Why no offer is available at ``t`` (:meth:`offer_available`), "" when one is:
+        ``withheld`` ("mine!"), ``no_offer`` (no grasp this cycle), ``settling`` (the target
+        filter or the offer is not yet steady), ``retry_pause`` (just missed: the person
+        offers again first) or ``given_up`` (a rejected target: retries used, or waiting
+        ``retry_after_s``). No side effects."""
         cfg, seen, att = self.config, self.seen, self.attempts
-        if seen.offer is None or seen.withheld or not self.target.valid:
-            return False
-        if not self._offer_settled():
-            return False
+        if seen.withheld:
+            return "withheld"
+        if seen.offer is None:
+            return "no_offer"
+        if not self.target.valid or not self._offer_settled():
+            return "settling"
         if t - att.missed_t <= cfg.retry_after_s:
             # The person has just pulled the board away: let them offer it again first.
-            return False
+            return "retry_pause"
         if att.rejected is not None and self.target.position is not None:
-            if np.linalg.norm(self.target.position - att.rejected) > cfg.new_offer_distance_m:
-                att.rejected, att.retries = None, 0  # a new target
-                return True
-            return att.retries < cfg.max_retries and t - att.rejected_t > cfg.retry_after_s
-        return True
+            if self._new_target():
+                return ""
+            if att.retries < cfg.max_retries and t - att.rejected_t > cfg.retry_after_s:
+                return ""
+            return "given_up"
+        return ""
 
     # --- guards (named in the table) --------------------------------------------------------
 

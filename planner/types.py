@@ -61,6 +61,13 @@ class Command:
         tcp_target: (4, 4) world pose of the TCP (pinch site) the phase aims at.
         clearance_m: perceived separation of the robot from the human obstacles [m]
             (``inf`` when none is perceived).
+        wait: in WAIT, why the robot does not set out ("" in other phases): perception's
+            status when it has no grasp (``"target_too_small"``, ``"hand_not_offered"``,
+            ...; ``"no_perception"`` when no result arrived), ``"grasp_set_<why>"`` when
+            every member of the grasp set is out (the most common exclusion:
+            ``in_hand``, ``unreachable``, ``near_person``, ``blocked``), else the state
+            machine's (:meth:`planner.handoff.HandoffMachine.wait_cause`: ``settling``,
+            ``retry_pause``, ``given_up``, ...).
     """
 
     arm_q_target: np.ndarray
@@ -70,3 +77,4 @@ class Command:
     ik_ms: float
     tcp_target: np.ndarray
     clearance_m: float
+    wait: str = ""

@@ -38,6 +38,11 @@ def test_nominal_episode_hands_over(nominal_record: dict) -> None:
         "grasp_error_m", "hold_drift_m", "perception_ms", "ik_ms", "sim_s", "wall_s",
     }  # fmt: skip
     assert required <= set(r)
+    # Why it waited before setting out: the person reaching out, the offer settling; the
+    # seconds are whole camera cycles and fit in the time before the handover.
+    waits = r["wait_s"]
+    assert waits.get("hand_not_offered", 0) > 0 and waits.get("settling", 0) > 0
+    assert 0 < sum(waits.values()) < r["time_to_handover_s"] + 1.0
 
 
 def test_time_limit_gives_timeout() -> None:

@@ -1,0 +1,44 @@
+"""Timeouts in WAIT are summarised by why the robot waited (records' ``wait_s``)."""
+
+from __future__ import annotations
+
+from jarvis_mj.evaluate import format_table, summarize, wait_cause
+
+
+def _record(seed: int, outcome: str, final_phase: str, wait_s: dict[str, float]) -> dict:
+    return {
+        "scenario": "steep",
+        "seed": seed,
+        "outcome": outcome,
+        "success": outcome == "success",
+        "final_phase": final_phase,
+        "time_to_handover_s": 4.0 if outcome == "success" else None,
+        "min_clearance_m": 0.05,
+        "perception_ms": {"p50": 0.5, "p99": 1.0},
+        "ik_ms": {"p50": 0.8, "p99": 2.0},
+        "wait_s": wait_s,
+    }
+
+
+def test_the_longest_wait_is_the_cause_of_a_timeout_in_wait() -> None:
+    r = _record(1, "timeout", "WAIT", {"hand_not_offered": 0.9, "grasp_set_in_hand": 13.8})
+    assert wait_cause(r) == "grasp_set_in_hand"
+    assert wait_cause(_record(2, "timeout", "APPROACH", {"settling": 1.0})) is None
+    assert wait_cause(_record(3, "success", "HOLD", {"settling": 1.0})) is None
+    assert wait_cause({"outcome": "timeout", "final_phase": "WAIT"}) is None  # older records
+
+
+def test_the_table_names_the_causes_of_timeouts_in_wait() -> None:
+    records = [
+        _record(1, "timeout", "WAIT", {"grasp_set_in_hand": 13.8, "hand_not_offered": 0.9}),
+        _record(2, "timeout", "WAIT", {"grasp_set_in_hand": 12.0}),
+        _record(3, "timeout", "WAIT", {"target_too_small": 9.0, "settling": 1.0}),
+        _record(4, "timeout", "APPROACH", {"settling": 1.0}),
+        _record(5, "success", "HOLD", {"settling": 1.0}),
+    ]
+    (s,) = summarize(records)
+    assert s.timeout_waits == {"grasp_set_in_hand": 2, "target_too_small": 1}
+    row = format_table([s]).splitlines()[-1]
+    assert "timeout 4 (in WAIT: grasp_set_in_hand 2, target_too_small 1)" in row
+    (ok,) = summarize([records[-1]])
+    assert ok.timeout_waits == {} and "in WAIT" not in format_table([ok])
