@@ -67,7 +67,8 @@ class Command:
             every member of the grasp set is out (the most common exclusion:
             ``in_hand``, ``unreachable``, ``near_person``, ``blocked``), else the state
             machine's (:meth:`planner.handoff.HandoffMachine.wait_cause`: ``settling``,
-            ``retry_pause``, ``given_up``, ...).
+            ``retry_pause``, ``given_up``, ...), or ``offer`` (one is available: the robot
+            sets out next cycle, as when BACK_OFF has just ended in WAIT).
     """
 
     arm_q_target: np.ndarray
