@@ -209,6 +209,125 @@ def core_component(
 
 
 @jit
+def thin_pixels(
+    points: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    origin: np.ndarray,
+    jump: float,
+    max_run: int,
+) -> np.ndarray:
+    """(N,) mask of the points on a structure at most ``max_run`` pixels thick in the image:
+    along one of the four pixel directions (row, column, both diagonals) the run of
+    depth-continuous pixels through the point (neighbours whose distance from ``origin``
+    differs by less than ``jump``) is ``max_run`` pixels or shorter.
+
+    A board seen within a few degrees of edge-on is such a sliver: across it lie the
+    background, far behind, or no return; a surface seen from the front continues across
+    every direction for many pixels.
+    """
+    n = points.shape[0]
+    out = np.zeros(n, np.bool_)
+    if n == 0:
+        return out
+    r_lo = c_lo = 1 << 62
+    r_hi = c_hi = -1
+    for i in range(n):
+        r_lo = min(r_lo, rows[i])
+        r_hi = max(r_hi, rows[i])
+        c_lo = min(c_lo, cols[i])
+        c_hi = max(c_hi, cols[i])
+    pad = max_run + 1
+    h = r_hi - r_lo + 1 + 2 * pad
+    w = c_hi - c_lo + 1 + 2 * pad
+    grid = np.full(h * w, np.nan)
+    dist = np.empty(n)
+    for i in range(n):
+        dx, dy, dz = points[i, 0] - origin[0], points[i, 1] - origin[1], points[i, 2] - origin[2]
+        dist[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+        grid[(rows[i] - r_lo + pad) * w + cols[i] - c_lo + pad] = dist[i]
+    for i in range(n):
+        p = (rows[i] - r_lo + pad) * w + cols[i] - c_lo + pad
+        for step in (1, w, w + 1, w - 1):  # right, down, down-right, down-left
+            run = 1
+            for sign in (1, -1):
+                prev = dist[i]
+                q = p
+                for _ in range(max_run):  # a run longer than max_run need not be counted
+                    q += sign * step
+                    v = grid[q]
+                    if not abs(v - prev) < jump:  # NaN (no point) ends the run too
+                        break
+                    prev = v
+                    run += 1
+            if run <= max_run:
+                out[i] = True
+                break
+    return out
+
+
+@jit
+def linked_labels(
+    rows: np.ndarray, cols: np.ndarray, keep: np.ndarray, link: int
+) -> tuple[np.ndarray, int]:
+    """Components of the kept points' pixels linked across gaps: two kept pixels are linked
+    when they lie within ``link`` pixels of each other in both image directions (Chebyshev
+    distance; ``link`` 1 is 8-connectivity). Returns (labels (N,), -1 where not kept, 0…k-1
+    in the order of each component's first point; k).
+
+    A board seen within a few degrees of edge-on shows a sliver one or two pixels wide,
+    broken where the depth sensor drops returns next to depth jumps: no gap along it is
+    wider than a few pixels.
+    """
+    n = rows.shape[0]
+    labels = np.full(n, -1, np.int64)
+    r_lo = c_lo = 1 << 62
+    r_hi = c_hi = -1
+    for i in range(n):
+        if keep[i]:
+            r_lo = min(r_lo, rows[i])
+            r_hi = max(r_hi, rows[i])
+            c_lo = min(c_lo, cols[i])
+            c_hi = max(c_hi, cols[i])
+    if r_hi < 0:
+        return labels, 0
+    h = r_hi - r_lo + 1 + link  # padding below and on both sides: no bounds checks
+    w = c_hi - c_lo + 1 + 2 * link
+    grid = np.full(h * w, -1, np.int64)
+    for i in range(n):
+        if keep[i]:
+            grid[(rows[i] - r_lo) * w + cols[i] - c_lo + link] = i
+    parent = np.arange(n)
+    for i in range(n):
+        if not keep[i]:
+            continue
+        p = (rows[i] - r_lo) * w + cols[i] - c_lo + link
+        for dr in range(link + 1):  # the half of the neighbourhood after p in raster order
+            for dc in range(-link, link + 1):
+                if dr == 0 and dc <= 0:
+                    continue
+                j = grid[p + dr * w + dc]
+                if j < 0:
+                    continue
+                a = _root(parent, i)
+                b = _root(parent, j)
+                if a < b:  # a component's root is its lowest index
+                    parent[b] = a
+                elif b < a:
+                    parent[a] = b
+    k = 0
+    for i in range(n):
+        if keep[i]:
+            root = _root(parent, i)
+            if root == i:
+                labels[i] = k
+                k += 1
+            else:
+                labels[i] = labels[root]
+    return labels, k
+
+
+@jit
 def grow_board(
     points: np.ndarray,
     rows: np.ndarray,
@@ -311,7 +430,9 @@ SELECT_BOARD = 0
 SELECT_NO_PLANE = 1
 SELECT_TOO_SMALL = 2
 SELECT_NOT_A_BOARD = 3
-INFO_COLUMNS = 8  # verdict, points, hand distance, reach, extent, faces cut, spans, hidden px
+EDGE_ON_TRIES = 3  # planes tried per component of thin pixels (a finger's rim may join it)
+INFO_COLUMNS = 9  # verdict, points, hand distance, reach, extent, faces cut, spans, hidden px,
+# seen edge-on (0/1)
 
 
 @jit
@@ -465,6 +586,131 @@ def _mark_behind(
 
 
 @jit
+def _edge_on_candidate(
+    points: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    eligible: np.ndarray,
+    origin: np.ndarray,
+    threshold: float,
+    min_points: int,
+    cos_grazing: float,
+    min_width: float,
+    link: int,
+    jump: float,
+    max_run: int,
+    draws: np.ndarray,
+    confidence: float,
+    batch: int,
+) -> tuple[np.ndarray, int, np.ndarray, float, np.ndarray]:
+    """The largest board seen nearly edge-on among the ``eligible`` points: a component of
+    thin pixels (:func:`thin_pixels`, ``max_run``, ``jump``) linked across gaps of up to
+    ``link`` pixels (:func:`linked_labels`) whose plane (RANSAC on the component with the
+    pre-drawn triplets ``draws`` (3, K), then a trimmed fit of its inliers: the rim of a
+    palm or a finger seen grazing may join the sliver) is seen more nearly
+    edge-on than ``cos_grazing`` from ``origin`` and whose slab (``threshold``) holds
+    ``min_points`` of its points spread ``min_width`` or more along both in-plane axes (a
+    plane, not a rim or a wire). Returns (mask (N,), count (0: none), normal, offset,
+    in-plane axes (3, 2)).
+
+    RANSAC seldom draws three points of such a sliver (tens among the AoI's hundreds), and
+    a plane through the camera cannot be told from any band of pixels a few wide by its
+    inliers: the sliver is found by its shape in the image instead, and its 3D points fix
+    the plane (their depth noise runs along the rays, which lie nearly in it).
+    """
+    n = points.shape[0]
+    thin = thin_pixels(points, rows, cols, origin, jump, max_run)
+    for i in range(n):
+        thin[i] = thin[i] and eligible[i]
+    labels, k = linked_labels(rows, cols, thin, link)
+    size = np.zeros(k, np.int64)
+    for i in range(n):
+        if labels[i] >= 0:
+            size[labels[i]] += 1
+    best = np.zeros(n, np.bool_)
+    n_best = 0
+    normal_b, offset_b, axes_b = np.zeros(3), 0.0, np.zeros((3, 2))
+    for c in range(k):
+        if size[c] < min_points or size[c] <= n_best:
+            continue
+        rest = labels == c
+        n_rest = size[c]
+        for _ in range(EDGE_ON_TRIES):  # planes of the component, largest first
+            if n_rest < min_points or n_rest <= n_best:
+                break
+            idx = np.flatnonzero(rest)
+            found, normal, offset, inl, n_in = ransac_fit(
+                points[idx], draws % idx.shape[0], 1, threshold, confidence, batch
+            )
+            if not found or n_in < min_points or n_in <= n_best:
+                break
+            comp = np.zeros(n, np.bool_)
+            for j in range(idx.shape[0]):
+                if inl[j]:
+                    comp[idx[j]] = True
+                    rest[idx[j]] = False
+            n_rest -= n_in
+            normal, offset, axes = trimmed_fit(points, comp, True, 1, 2.5)
+            slab, _ = plane_inliers(points, normal, offset, threshold)
+            m = 0
+            for i in range(n):
+                comp[i] = comp[i] and slab[i]
+                m += comp[i]
+            if m < min_points or m <= n_best:
+                continue
+            if not _seen_edge_on(points, comp, normal, origin, cos_grazing):
+                continue
+            if _narrowest_extent(points, comp, axes) < min_width:
+                continue
+            best, n_best = comp, m
+            normal_b, offset_b, axes_b = normal, offset, axes
+    return best, n_best, normal_b, offset_b, axes_b
+
+
+@jit
+def _narrowest_extent(points: np.ndarray, mask: np.ndarray, axes: np.ndarray) -> float:
+    """The smaller of the masked points' extents along the two columns of ``axes`` (3, 2)."""
+    lo0 = lo1 = math.inf
+    hi0 = hi1 = -math.inf
+    for i in range(points.shape[0]):
+        if mask[i]:
+            x, y, z = points[i, 0], points[i, 1], points[i, 2]
+            v0 = x * axes[0, 0] + y * axes[1, 0] + z * axes[2, 0]
+            v1 = x * axes[0, 1] + y * axes[1, 1] + z * axes[2, 1]
+            lo0, hi0 = min(lo0, v0), max(hi0, v0)
+            lo1, hi1 = min(lo1, v1), max(hi1, v1)
+    return min(hi0 - lo0, hi1 - lo1)
+
+
+@jit
+def _seen_edge_on(
+    points: np.ndarray,
+    inliers: np.ndarray,
+    normal: np.ndarray,
+    origin: np.ndarray,
+    cos_grazing: float,
+) -> bool:
+    """True when the plane of ``normal`` is seen from ``origin`` more nearly edge-on than
+    ``cos_grazing``: |cos| of the angle between the normal and the ray to the centroid of
+    the ``inliers``."""
+    sx = sy = sz = 0.0
+    m = 0
+    for j in range(points.shape[0]):
+        if inliers[j]:
+            sx += points[j, 0]
+            sy += points[j, 1]
+            sz += points[j, 2]
+            m += 1
+    if m == 0:
+        return False
+    dx, dy, dz = sx / m - origin[0], sy / m - origin[1], sz / m - origin[2]
+    dn = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if not dn > 0.0:
+        return False
+    return abs(normal[0] * dx + normal[1] * dy + normal[2] * dz) / dn < cos_grazing
+
+
+@jit
 def select_board(
     points: np.ndarray,
     rows: np.ndarray,
@@ -492,7 +738,12 @@ def select_board(
     origin: np.ndarray,
     behind_depth: float,
     behind_pixels: int,
-) -> tuple[int, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
+    cos_edge_on: float = 0.0,
+    edge_on_link: int = 4,
+    edge_on_width: float = 0.015,
+    thin_jump: float = 0.03,
+    thin_run: int = 3,
+) -> tuple[int, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, int]:
     """The board among up to ``draws.shape[0]`` plane candidates of the AoI ``points``.
 
     Round k: RANSAC (``ransac_fit``) on the points no earlier candidate took, with the
@@ -522,27 +773,40 @@ def select_board(
     Points within ``hand_exclusion`` of the hand point take part in no candidate (the
     palm lies around the hand point; the board starts beyond the pinch).
 
+    With ``selection`` and ``cos_edge_on`` > 0, one more candidate is looked for after the
+    rounds among the points outside the hand exclusion that no candidate took (a plane
+    with no connected body, which removed its inliers from the rounds, may be its sliver):
+    a board seen nearly edge-on (:func:`_edge_on_candidate`:
+    thin pixels linked across ``edge_on_link`` pixels, a plane seen more nearly edge-on
+    than ``cos_edge_on``, ``edge_on_width`` wide both ways), which needs only
+    ``min_plane_inliers`` points to be a board (seen at incidence θ a surface shows cos θ of
+    its face-on pixels). It is judged as the others (column 8 of its row: 1).
+
     With ``selection`` False only the first candidate is made, from all the points, and
     returned as it is (the paper: the largest plane in the AoI is the board).
 
     Returns (code ``SELECT_*``, mask (N,) of the chosen candidate, normal, offset, in-plane
-    axes (3, 2), info (rounds, ``INFO_COLUMNS``) per candidate made, NaN rows unused).
+    axes (3, 2), info (rounds + 1, ``INFO_COLUMNS``) per candidate made, NaN rows unused,
+    the chosen one's row, -1 when none was made).
     """
     n = points.shape[0]
     rounds = draws.shape[0] if selection else 1
-    info = np.full((rounds, INFO_COLUMNS), np.nan)
+    edge_on = selection and cos_edge_on > 0.0
+    slots = rounds + 1 if edge_on else rounds
+    info = np.full((slots, INFO_COLUMNS), np.nan)
     left = np.ones(n, np.bool_)
     if selection and hand_exclusion > 0.0:
         r2 = hand_exclusion * hand_exclusion
         for i in range(n):
             dx, dy, dz = points[i, 0] - hand[0], points[i, 1] - hand[1], points[i, 2] - hand[2]
             left[i] = dx * dx + dy * dy + dz * dz > r2
+    eligible = left.copy()  # the edge-on candidate's: outside the hand, in no candidate
     idx = np.empty(n, np.int64)
     label = np.full(n, -1, np.int64)  # the candidate each point went to
-    normals = np.zeros((rounds, 3))
-    offsets = np.zeros(rounds)
-    axes_all = np.zeros((rounds, 3, 2))
-    reaches = np.zeros(rounds)
+    normals = np.zeros((slots, 3))
+    offsets = np.zeros(slots)
+    axes_all = np.zeros((slots, 3, 2))
+    reaches = np.zeros(slots)
     made = 0
     for k in range(rounds):
         m = 0
@@ -600,6 +864,7 @@ def select_board(
         c = made  # candidates fill the rows in order; a round may make none
         info[c, 0], info[c, 1], info[c, 2], info[c, 3] = verdict, n_cand, hand_dist, reach
         info[c, 4], info[c, 5], info[c, 6], info[c, 7] = extent, faces, spans, 0.0
+        info[c, 8] = 0.0
         normals[c], offsets[c], axes_all[c], reaches[c] = normal, offset, axes, reach
         for j in range(m):
             if cand[j]:
@@ -615,8 +880,50 @@ def select_board(
                     if abs(gap + offset) < threshold:
                         left[idx[j]] = False
         made += 1
+    if edge_on:
+        for i in range(n):  # not the rounds' candidates; what their planes only removed
+            eligible[i] = eligible[i] and label[i] < 0
+        cand, n_cand, normal, offset, axes = _edge_on_candidate(
+            points,
+            rows,
+            cols,
+            eligible,
+            origin,
+            threshold,
+            max(min_plane_inliers, 3),
+            cos_edge_on,
+            edge_on_width,
+            edge_on_link,
+            thin_jump,
+            thin_run,
+            draws[0],
+            confidence,
+            batch,
+        )
+        if n_cand > 0:
+            hand_dist, reach, extent, faces, spans, _ = _board_features(
+                points, cand, normal, offset, axes, lo, hi, hand, forearm, face_tol, min_chord
+            )
+            if spans:
+                verdict = VERDICT_SPANS
+            elif hand_dist > max_hand_distance:
+                verdict = VERDICT_AWAY
+            elif extent < min_extent:
+                verdict = VERDICT_SMALL
+            else:
+                verdict = VERDICT_BOARD
+            c = made
+            info[c, 0], info[c, 1], info[c, 2], info[c, 3] = verdict, n_cand, hand_dist, reach
+            info[c, 4], info[c, 5], info[c, 6], info[c, 7] = extent, faces, spans, 0.0
+            info[c, 8] = 1.0
+            normals[c], offsets[c], axes_all[c], reaches[c] = normal, offset, axes, reach
+            for i in range(n):
+                if cand[i]:
+                    label[i] = c
+            made += 1
     if made == 0:
-        return SELECT_NO_PLANE, np.zeros(n, np.bool_), np.zeros(3), 0.0, np.zeros((3, 2)), info
+        empty = np.zeros(n, np.bool_)
+        return SELECT_NO_PLANE, empty, np.zeros(3), 0.0, np.zeros((3, 2)), info, -1
     boards = 0
     for k in range(made):
         boards += info[k, 0] == VERDICT_BOARD
@@ -661,4 +968,4 @@ def select_board(
     best_normal = normals[best].copy()
     best_offset = offsets[best]
     best_axes = axes_all[best].copy()
-    return best_code, best_mask, best_normal, best_offset, best_axes, info
+    return best_code, best_mask, best_normal, best_offset, best_axes, info, best

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -107,6 +108,14 @@ _RANGES: dict[str, Range] = {
     "ransac_refine_rounds": Range(0, integer=True),
     "board_candidates": Range(1, 8, integer=True),
     "board_core_neighbours": Range(0, 8, integer=True),
+    "board_edge_on_deg": Range(45.0, 90.0),
+    "board_switch_deg": Range(0.0, 90.0),
+    "board_switch_hold_s": Range(0.0, 10.0),
+    "board_switch_reach_m": Range(0.0, 1.0),
+    "board_edge_on_link_px": Range(1, 16, integer=True),
+    "board_edge_on_min_width_m": Range(0.0, 1.0),
+    "board_thin_jump_m": Range(0.0, 1.0, lo_open=True),
+    "board_thin_px": Range(1, 8, integer=True),
     "board_behind_depth_m": _POSITIVE,
     "board_behind_pixels": Range(1, integer=True),
     "board_max_hand_distance_m": _POSITIVE,
@@ -239,6 +248,44 @@ class PerceptionConfig:
     at least this many inlier 8-neighbours (its core), grown back by one pixel: the thin
     band where a palm's rim or a wrist crosses the board's slab does not join them
     (0-8; 0: plain components)."""
+    board_edge_on: bool = True
+    """With ``board_selection``, also look for a board seen nearly edge-on (True: ours). At
+    incidence θ a board shows cos θ of its face-on pixels: a 12 × 7.5 cm board 2° from
+    edge-on at 1.2 m from the Kinect-like camera is a sliver of about 40-60 pixels, one or
+    two wide, broken by the sensor's dropout next to depth jumps. RANSAC seldom draws three
+    of them among the AoI's hundreds of points, and any band of pixels a few wide is a
+    plane through the camera within ``ransac_threshold_m``, so a plane test cannot tell the
+    sliver from the hand. The sliver is found by its shape instead: pixels on a structure
+    at most ``board_thin_px`` thick (depth steps of ``board_thin_jump_m`` or more on both
+    sides, or no return), linked across gaps of ``board_edge_on_link_px``; its 3D points fix
+    the plane (depth noise runs along the rays, which lie nearly in it). It is a candidate
+    when its plane is seen more than ``board_edge_on_deg`` from face-on and spreads
+    ``board_edge_on_min_width_m`` both ways, and a board (``min_plane_inliers`` points
+    are enough) by the same tests as the others."""
+    board_edge_on_deg: float = 80.0
+    """An edge-on candidate's plane is seen at least this far from face-on [deg]."""
+    board_edge_on_link_px: int = 4
+    """Thin pixels this close in both image directions are linked [px]. The slivers of the
+    steep scenario's edge-on boards (88-89° from face-on, 50 % edge dropout) had gaps of
+    up to 3-5 pixels."""
+    board_edge_on_min_width_m: float = 0.015
+    """An edge-on candidate spreads at least this far along both in-plane axes [m] (the
+    rim of a curved surface, a cable: one axis only)."""
+    board_thin_jump_m: float = 0.03
+    """Neighbour pixels whose distances from the camera differ by this much lie on different
+    surfaces, for the thin-pixel test [m]."""
+    board_thin_px: int = 3
+    """A structure at most this many pixels thick along one image direction is thin."""
+    board_switch_deg: float = 30.0
+    """With ``board_selection``: a frame whose board is turned more than this from the board
+    taken within ``board_switch_hold_s`` [deg], and reaches ``board_switch_reach_m`` less far
+    beyond the hand, has missed the board: NOT_A_BOARD (a person turns a board by a few
+    degrees a frame at most)."""
+    board_switch_hold_s: float = 0.3
+    """How long the last board taken holds against another surface [s] (0: off); a board
+    missed for longer lets the next one be taken."""
+    board_switch_reach_m: float = 0.01
+    """A surface reaching this much less far than the last board is not it [m]."""
     min_plane_inliers: int = 30
     """Fewer plane inliers (or a largest connected component smaller than this) is NO_PLANE."""
     min_target_points: int = 50
@@ -339,11 +386,14 @@ class Perceiver:
             reset_angle_deg=config.plane_reset_angle_deg,
             reset_offset_m=config.plane_reset_offset_m,
         )
+        # the last board taken: (normal (3,), reach beyond the hand [m], stamp [s])
+        self._last_board: tuple[np.ndarray, float, float] | None = None
 
     def reset(self) -> None:
         """Clear the skeleton and plane filters (and reseed the generator if owned)."""
         self._skeleton_filter.reset()
         self._plane_filter.reset()
+        self._last_board = None
         if self._own_rng:
             self.rng = np.random.default_rng(self.config.seed)
 
@@ -355,6 +405,29 @@ class Perceiver:
         if self.config.skeleton_filter:
             return skeleton_filter.update(skeleton)
         return (skeleton, False) if skeleton.tracked else (None, True)
+
+    def _board_lost(self, seg: BoardSegment, stamp_s: float) -> bool:
+        """True when this frame's board is another surface than the one taken a moment ago:
+        turned more than ``board_switch_deg`` from it and reaching less far beyond the hand,
+        within ``board_switch_hold_s`` of it (a board nearly edge-on to the camera is
+        missed on some frames, the gripper hiding part of its sliver, and a plane of the
+        hand is then the best candidate). A person turns a board by a few degrees a frame;
+        a surface that reaches further is taken at once (the board reaches furthest)."""
+        cfg = self.config
+        if not cfg.board_selection or cfg.board_switch_hold_s <= 0.0:
+            return False
+        info = seg.candidates
+        if info is None or not 0 <= seg.chosen < info.shape[0]:
+            return False
+        reach = float(info[seg.chosen, 3])
+        last = self._last_board
+        if last is not None and 0.0 <= stamp_s - last[2] <= cfg.board_switch_hold_s:
+            cos = abs(float(seg.normal @ last[0]))
+            turned = cos < math.cos(math.radians(cfg.board_switch_deg))
+            if turned and reach < last[1] - cfg.board_switch_reach_m:
+                return True
+        self._last_board = (np.array(seg.normal, dtype=float), reach, float(stamp_s))
+        return False
 
     def expected_aoi(self, skeleton: Skeleton) -> Box | None:
         """The AoI the next :meth:`update` with this raw ``skeleton`` will crop, computed
@@ -542,7 +615,11 @@ class Perceiver:
         measured = Plane(normal=normal, offset=offset, inlier_count=target.shape[0])
         if isinstance(seg, BoardSegment) and seg.status is Status.NOT_A_BOARD:
             return done(Status.NOT_A_BOARD, plane=measured, **common)
-        if target.shape[0] < cfg.min_target_points or extent < cfg.min_target_extent_m:
+        if isinstance(seg, BoardSegment) and self._board_lost(seg, frame.stamp_s):
+            return done(Status.NOT_A_BOARD, plane=measured, **common)
+        edge_on = isinstance(seg, BoardSegment) and seg.edge_on
+        min_points = cfg.min_plane_inliers if edge_on else cfg.min_target_points
+        if target.shape[0] < min_points or extent < cfg.min_target_extent_m:
             return done(Status.TARGET_TOO_SMALL, plane=measured, **common)
         plane = self._plane_filter.update(measured, centroid) if cfg.plane_filter else measured
         common["plane"] = plane

@@ -47,10 +47,14 @@ class BoardSegment:
         in_plane: (3, 2) the plane's principal in-plane axes.
         status: ``OK``, or ``NOT_A_BOARD`` when no candidate is a board (the mask is then
             the largest rejected one, published as the result's target points).
-        candidates: (k, 8) per plane candidate :func:`segment_board` made (NaN rows: not
-            made): verdict (``perception._segment_kernels.VERDICT_*``), points, hand
-            distance [m], reach beyond the hand [m], extent [m], AoI faces touched, spans
-            (0/1), reserved.
+        candidates: (k, 9) per plane candidate :func:`segment_board` made (NaN rows: not
+            made; the last row, with ``config.board_edge_on``, is the edge-on one):
+            verdict (``perception._segment_kernels.VERDICT_*``), points, hand distance [m],
+            reach beyond the hand [m], extent [m], AoI faces touched, spans (0/1), pixels
+            hidden by another candidate, seen edge-on (0/1).
+        chosen: the row of ``candidates`` the mask is (-1: not reported).
+        edge_on: the board is the edge-on candidate (``config.board_edge_on``): a board
+            that needs ``config.min_plane_inliers`` points, not ``min_target_points``.
     """
 
     mask: np.ndarray
@@ -59,6 +63,8 @@ class BoardSegment:
     in_plane: np.ndarray
     status: Status = Status.OK
     candidates: np.ndarray | None = None
+    edge_on: bool = False
+    chosen: int = -1
 
 
 Segmenter = Callable[
@@ -172,6 +178,11 @@ def segment_board(
     another one hides (``config.board_behind_pixels`` of its pixels next to that one's,
     ``config.board_behind_depth_m`` nearer the camera at ``camera_origin``) is a surface
     behind the board (a wall, a bench top) and is rejected too.
+    With ``config.board_edge_on``, one more candidate is looked for among the points left: a
+    board seen within ``90 - config.board_edge_on_deg`` degrees of edge-on, which shows a
+    sliver of pixels one or two wide that the sensor's dropout next to depth jumps breaks
+    apart, too few points for RANSAC to draw three of (``BoardSegment.edge_on``;
+    :func:`perception._segment_kernels.thin_pixels`).
     ``lap(stage)`` (if given) is called after the "ransac" and "segment" stages.
     """
     selection = config.board_selection and box is not None and elbow is not None
@@ -195,7 +206,9 @@ def segment_board(
     else:
         lo = hi = hand_v = forearm = origin = np.zeros(3)
     max_hand_distance, hand_exclusion = hand_tolerances(config, elbow, hand)
-    code, mask, normal, offset, in_plane, info = _segment_kernels.select_board(
+    edge_on = config.board_edge_on and config.board_edge_on_deg < 90.0
+    cos_edge_on = math.cos(math.radians(config.board_edge_on_deg)) if edge_on else 0.0
+    code, mask, normal, offset, in_plane, info, chosen = _segment_kernels.select_board(
         cloud.points,
         cloud.rows,
         cloud.cols,
@@ -222,6 +235,11 @@ def segment_board(
         origin,
         config.board_behind_depth_m,
         config.board_behind_pixels,
+        cos_edge_on,
+        config.board_edge_on_link_px,
+        config.board_edge_on_min_width_m,
+        config.board_thin_jump_m,
+        config.board_thin_px,
     )
     if lap is not None:
         lap("ransac")
@@ -235,4 +253,6 @@ def segment_board(
         in_plane=in_plane,
         status=status,
         candidates=info,
+        edge_on=bool(info[chosen, 8] == 1.0),
+        chosen=int(chosen),
     )

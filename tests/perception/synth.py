@@ -396,6 +396,7 @@ def make_hand_scene(
     board_size_m: tuple[float, float] | None = None,
     camera_distance_m: float | None = None,
     max_view_angle_deg: float = 60.0,
+    min_view_angle_deg: float = 0.0,
     tilt_deg: float = 30.0,
     noise_at_1m_m: float = 0.0015,
     dropout: float = 0.0,
@@ -404,6 +405,9 @@ def make_hand_scene(
     background: bool = True,
     window_only: bool = True,
     palm_roll_deg: float | None = None,
+    edge_dropout: float = 0.0,
+    render_palm: bool = True,
+    render_fingers: bool = True,
 ) -> HandScene:
     """A hand pinching a board's near edge, seen by a Kinect-like camera (issue 18).
 
@@ -422,7 +426,11 @@ def make_hand_scene(
     the hand point (lower where the tilted board would come within 2 cm of it); ``wall_behind_m``: a wall facing the camera, that far behind the
     hand point and the board's furthest corner. ``background``: a far wall 0.8 m behind the board. ``window_only``: ray-cast
     only a window around the hand and board (the rest of the image has no return), which
-    is all the Perceiver reads; the benchmark renders full frames.
+    is all the Perceiver reads; the benchmark renders full frames. ``min_view_angle_deg``:
+    the camera at least this far from the board normal (near 90: the board nearly edge-on);
+    ``edge_dropout``: pixels next to a depth jump of more than 5 cm lose their return with
+    this probability (as ``jarvis_mj.sensors.DepthNoise``); ``render_palm`` and
+    ``render_fingers`` False leave the palm, or the thumb and finger, out of the image.
     """
     rng = np.random.default_rng(seed)
     length, width = (
@@ -467,10 +475,18 @@ def make_hand_scene(
     # camera: within max_view_angle_deg of the board normal, from the robot's side (-y)
     up_n = n if n[2] > 0 else -n
     for _ in range(1000):
-        v = up_n + rng.normal(0.0, 0.6, 3) + np.array([0.0, -0.4, 0.0])
+        if min_view_angle_deg > 0.0:  # a view angle drawn directly: rare by chance near 90°
+            t = rng.normal(0.0, 1.0, 3)
+            t -= (t @ up_n) * up_n
+            t /= np.linalg.norm(t)
+            th = np.radians(rng.uniform(min_view_angle_deg, max_view_angle_deg))
+            v = np.cos(th) * up_n + np.sin(th) * t
+        else:
+            v = up_n + rng.normal(0.0, 0.6, 3) + np.array([0.0, -0.4, 0.0])
         v /= np.linalg.norm(v)
         ok = v[1] < 0.1 and v[2] > 0.1  # from the robot's side, from above
-        if ok and np.degrees(np.arccos(min(1.0, abs(v @ n)))) <= max_view_angle_deg:
+        view = np.degrees(np.arccos(min(1.0, abs(v @ n))))
+        if ok and min_view_angle_deg <= view <= max_view_angle_deg:
             break
     dist = rng.uniform(0.9, 1.5) if camera_distance_m is None else camera_distance_m
     eye = center + dist * v
@@ -499,7 +515,18 @@ def make_hand_scene(
         c0, r0 = np.clip(np.floor(uv.min(axis=0)).astype(int), 0, [640, 480])
         c1, r1 = np.clip(np.ceil(uv.max(axis=0)).astype(int) + 1, 0, [640, 480])
         window = (r0, r1, c0, c1)
-    depth = render_hand(wfc, board, palm, capsules, walls, window)
+    shown = capsules if render_fingers else [wrist]
+    depth = render_hand(wfc, board, palm if render_palm else None, shown, walls, window)
+    if edge_dropout > 0:
+        clean = np.where(np.isfinite(depth), depth, 100.0)
+        jump = np.zeros(depth.shape, bool)
+        jx = np.abs(np.diff(clean, axis=1)) > 0.05
+        jy = np.abs(np.diff(clean, axis=0)) > 0.05
+        jump[:, 1:] |= jx
+        jump[:, :-1] |= jx
+        jump[1:, :] |= jy
+        jump[:-1, :] |= jy
+        depth[jump & (rng.random(depth.shape) < edge_dropout)] = np.inf
     with np.errstate(invalid="ignore"):  # inf (no hit) stays non-finite
         depth = depth + rng.normal(0.0, 1.0, depth.shape) * noise_at_1m_m * depth * depth
     if dropout > 0:
