@@ -68,6 +68,18 @@ SELF_TIP_M = 0.02
 SELF_LENGTH_M = 0.18
 # Fewer board points than this: no set, the perceived grasp is used as it is.
 MIN_BOARD_POINTS = 20
+# Something other than the board between a member's pads (the person's fingers lying on the
+# board, a thumb under it): perceived points this far off the board plane (nearer are the
+# board, 1.6 mm thick, and its depth noise, 3.4 mm σ at 1.5 m; at 10 mm a board's own points
+# reached the count in noisy_skeleton seed 1008; a 9 mm finger lying on the board rises
+# 19 mm above it)...
+OBSTACLE_MIN_HEIGHT_M = 0.015
+# ...and no farther than the open 2F-85's fingers reach on either side (85 mm apart)...
+OBSTACLE_MAX_HEIGHT_M = 0.045
+# ...within this of the pads' footprint on the board (their width, the insertion depth)...
+OBSTACLE_MARGIN_M = 0.005
+# ...this many of them (a few stray returns are not a finger) make the member no pinch.
+OBSTACLE_MIN_POINTS = 5
 # Short DLS IK used to score members: iterations per pose, damping, largest joint step [rad],
 # and the orientation weight in the residual [m/rad] (6 deg counts as 1 cm).
 IK_PRE_ITERATIONS = 12  # from the current pose to the pre-grasp
@@ -145,13 +157,16 @@ class BoardEdges:
         edge_depth_m: float,
         max_recess_m: float,
         gripper: tuple[np.ndarray, np.ndarray] | None = None,
+        obstacles: np.ndarray | None = None,
     ) -> None:
         """``points`` (M, 3) board points [m]; ``edge_depth_m`` [m]: how far in from its
         outermost point the edge facing a direction counts (the insertion depth);
         ``max_recess_m`` [m]: how far the edge may recede across the pad width;
         ``gripper``: (fingertip point (3,) [m], unit direction (3,) from it back toward the
         wrist): points within ``SELF_RADIUS_M`` of that segment (``SELF_LENGTH_M`` long) are
-        the robot's own and are dropped."""
+        the robot's own and are dropped; ``obstacles``: (K, 3) other perceived points (the
+        AoI's): a member with ``OBSTACLE_MIN_POINTS`` of them between its pads, off the
+        board plane, is no pinch (the person's fingers on the board; see :meth:`frame`)."""
         rot = np.asarray(grasp.rotation, dtype=float)
         self.origin = np.asarray(grasp.position, dtype=float)
         self.x, self.y0, self.z0 = rot[:, 0].copy(), rot[:, 1].copy(), rot[:, 2].copy()
@@ -170,6 +185,22 @@ class BoardEdges:
         self.pad_half_width_m = float(pad_half_width_m)
         self.edge_depth_m = float(edge_depth_m)
         self.max_recess_m = float(max_recess_m)
+        # (K, 3): the obstacle points' in-plane coordinates and height off the plane
+        self.obstacle_uvh = np.zeros((0, 3))
+        if obstacles is not None and len(obstacles):
+            self.obstacle_uvh = _obstacle_coords(
+                np.ascontiguousarray(obstacles, dtype=np.float64),
+                self.origin,
+                self.x,
+                self.y0,
+                self.z0,
+                np.asarray(tip, dtype=np.float64),
+                np.asarray(back, dtype=np.float64),
+                SELF_LENGTH_M,
+                SELF_RADIUS_M**2 if gripper is not None else -1.0,
+                OBSTACLE_MIN_HEIGHT_M,
+                OBSTACLE_MAX_HEIGHT_M,
+            )
 
     @property
     def centroid(self) -> np.ndarray:
@@ -193,7 +224,10 @@ class BoardEdges:
         outermost point along ``d``; the pads go at ``offset`` along it; the edge's position
         there is the ``ROBUST_RANK``-th outermost point within the pad width; the pinch is
         valid when each of ``PAD_BINS`` bins across the pad width holds board within
-        ``max_recess_m`` of that edge (one compiled pass: :func:`_edge_pinch`)."""
+        ``max_recess_m`` of that edge (one compiled pass: :func:`_edge_pinch`), and nothing
+        else lies between the pads: fewer than ``OBSTACLE_MIN_POINTS`` obstacle points
+        within the pads' footprint (``OBSTACLE_MARGIN_M`` around it) between
+        ``OBSTACLE_MIN_HEIGHT_M`` and ``OBSTACLE_MAX_HEIGHT_M`` off the plane."""
         if self.uv.shape[0] < MIN_BOARD_POINTS:
             return None
         u_c, edge_v = _edge_pinch(
@@ -209,6 +243,17 @@ class BoardEdges:
         )
         if math.isnan(u_c):
             return None
+        if self.obstacle_uvh.shape[0] >= OBSTACLE_MIN_POINTS and _between_pads(
+            self.obstacle_uvh,
+            member.angle_rad,
+            u_c,
+            edge_v,
+            self.pad_half_width_m + OBSTACLE_MARGIN_M,
+            self.edge_depth_m + OBSTACLE_MARGIN_M,
+            OBSTACLE_MARGIN_M,
+            OBSTACLE_MIN_POINTS,
+        ):
+            return None  # the person's fingers (or something else) lie between the pads
         x, y, z = self.axes(member)
         c, s = math.cos(member.angle_rad), math.sin(member.angle_rad)
         t = c * self.y0 - s * self.z0
@@ -247,6 +292,73 @@ def _plane_coords(
         out[k, 1] = px * z0[0] + py * z0[1] + pz * z0[2]
         k += 1
     return out[:k]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _obstacle_coords(
+    points: np.ndarray,
+    origin: np.ndarray,
+    x: np.ndarray,
+    y0: np.ndarray,
+    z0: np.ndarray,
+    tip: np.ndarray,
+    back: np.ndarray,
+    length: float,
+    radius2: float,
+    h_min: float,
+    h_max: float,
+) -> np.ndarray:
+    """(K, 3) coordinates (along ``y0``, ``z0``, height along ``x``) from ``origin`` of the
+    ``points`` (M, 3) between ``h_min`` and ``h_max`` off the plane (either side), dropping
+    those within sqrt(``radius2``) of the gripper segment as :func:`_plane_coords` does."""
+    n = points.shape[0]
+    out = np.empty((n, 3))
+    k = 0
+    for i in range(n):
+        px, py, pz = points[i, 0] - origin[0], points[i, 1] - origin[1], points[i, 2] - origin[2]
+        h = px * x[0] + py * x[1] + pz * x[2]
+        if not h_min <= abs(h) <= h_max:
+            continue
+        if radius2 >= 0.0:
+            rx, ry, rz = points[i, 0] - tip[0], points[i, 1] - tip[1], points[i, 2] - tip[2]
+            a = min(max(rx * back[0] + ry * back[1] + rz * back[2], 0.0), length)
+            dx, dy, dz = rx - a * back[0], ry - a * back[1], rz - a * back[2]
+            if dx * dx + dy * dy + dz * dz <= radius2:
+                continue
+        out[k, 0] = px * y0[0] + py * y0[1] + pz * y0[2]
+        out[k, 1] = px * z0[0] + py * z0[1] + pz * z0[2]
+        out[k, 2] = h
+        k += 1
+    return out[:k]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _between_pads(
+    uvh: np.ndarray,
+    angle: float,
+    u_c: float,
+    edge_v: float,
+    half_width: float,
+    depth: float,
+    beyond: float,
+    min_points: int,
+) -> bool:
+    """True when ``min_points`` of the obstacle points ``uvh`` (K, 3) lie over the pads'
+    footprint of a pinch turned by ``angle`` at ``u_c`` on the edge ``edge_v``: within
+    ``half_width`` of ``u_c`` along the edge, from ``depth`` inside the edge to ``beyond``
+    past it (their heights were checked when they were made)."""
+    c, s = math.cos(angle), math.sin(angle)
+    count = 0
+    for i in range(uvh.shape[0]):
+        u = c * uvh[i, 0] - s * uvh[i, 1]
+        if abs(u - u_c) > half_width:
+            continue
+        v = s * uvh[i, 0] + c * uvh[i, 1]
+        if edge_v - depth <= v <= edge_v + beyond:
+            count += 1
+            if count >= min_points:
+                return True
+    return False
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -546,6 +658,7 @@ class GraspChooser:
             cfg.insertion_depth_m,
             0.5 * cfg.insertion_depth_m,
             gripper,
+            result.aoi_points,
         )
         return edges if edges.uv.shape[0] >= MIN_BOARD_POINTS else None
 
