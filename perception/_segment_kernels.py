@@ -743,6 +743,7 @@ def select_board(
     edge_on_width: float = 0.015,
     thin_jump: float = 0.03,
     thin_run: int = 3,
+    edge_on_margin: float = 0.03,
 ) -> tuple[int, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, int]:
     """The board among up to ``draws.shape[0]`` plane candidates of the AoI ``points``.
 
@@ -780,7 +781,11 @@ def select_board(
     thin pixels linked across ``edge_on_link`` pixels, a plane seen more nearly edge-on
     than ``cos_edge_on``, ``edge_on_width`` wide both ways), which needs only
     ``min_plane_inliers`` points to be a board (seen at incidence θ a surface shows cos θ of
-    its face-on pixels). It is judged as the others (column 8 of its row: 1).
+    its face-on pixels). It is judged as the others (column 8 of its row: 1), but as the
+    weaker evidence (tens of points on a plane through the camera, which noise can fake) it
+    must reach ``edge_on_margin`` beyond the hand exclusion to be a board, and ranks by its
+    reach less ``edge_on_margin`` (where the hand's plane is the best other candidate, the
+    board reaches a board's length further).
 
     With ``selection`` False only the first candidate is made, from all the points, and
     returned as it is (the paper: the largest plane in the AoI is the board).
@@ -908,7 +913,7 @@ def select_board(
                 verdict = VERDICT_SPANS
             elif hand_dist > max_hand_distance:
                 verdict = VERDICT_AWAY
-            elif extent < min_extent:
+            elif extent < min_extent or reach < hand_exclusion + edge_on_margin:
                 verdict = VERDICT_SMALL
             else:
                 verdict = VERDICT_BOARD
@@ -949,7 +954,7 @@ def select_board(
         if not selection:
             rank, key = 2, 0.0
         elif verdict == VERDICT_BOARD:
-            rank, key = 2, reaches[k]
+            rank, key = 2, reaches[k] - (edge_on_margin if info[k, 8] == 1.0 else 0.0)
         elif verdict == VERDICT_SMALL:
             rank, key = 1, info[k, 1]
         else:

@@ -109,6 +109,7 @@ _RANGES: dict[str, Range] = {
     "board_candidates": Range(1, 8, integer=True),
     "board_core_neighbours": Range(0, 8, integer=True),
     "board_edge_on_deg": Range(45.0, 90.0),
+    "board_edge_on_margin_m": Range(0.0, 1.0),
     "board_switch_deg": Range(0.0, 90.0),
     "board_switch_hold_s": Range(0.0, 10.0),
     "board_switch_reach_m": Range(0.0, 1.0),
@@ -262,6 +263,12 @@ class PerceptionConfig:
     when its plane is seen more than ``board_edge_on_deg`` from face-on and spreads
     ``board_edge_on_min_width_m`` both ways, and a board (``min_plane_inliers`` points
     are enough) by the same tests as the others."""
+    board_edge_on_margin_m: float = 0.03
+    """The edge-on candidate is the weaker evidence (tens of points on a plane through the
+    camera, which heavy depth noise can fake: noisy_depth seed 5000 took such a band for a
+    board seen 47° from face-on): it must reach this far beyond the hand exclusion to be a
+    board, and this much beyond the other boards to be chosen [m]. Where it is the board,
+    the best other candidate is a plane of the hand, a board's length shorter."""
     board_edge_on_deg: float = 80.0
     """An edge-on candidate's plane is seen at least this far from face-on [deg]."""
     board_edge_on_link_px: int = 4

@@ -240,6 +240,7 @@ def segment_board(
         config.board_edge_on_min_width_m,
         config.board_thin_jump_m,
         config.board_thin_px,
+        config.board_edge_on_margin_m,
     )
     if lap is not None:
         lap("ransac")

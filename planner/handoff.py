@@ -45,10 +45,6 @@ EDGE_PERCENTILE = 5.0
 # The window of the board's speed [s]: a slope's noise falls as its window^1.5, and a reach
 # (0.5-1.2 m/s peaks) still shows within it; 0.3 s let heavy depth noise read as 0.25 m/s.
 MOTION_WINDOW_S = 0.5
-# A latched target stays on the perceived board plane only while that plane is within 20 deg
-# of the latched grasp's board normal (|cos| >= cos 20 deg): a tilting hand turns the board
-# by a few degrees over an approach; another surface chosen on one frame is tens off.
-FOLLOW_PLANE_MIN_COS = math.cos(math.radians(20.0))
 
 
 @dataclass(frozen=True)
@@ -226,14 +222,9 @@ class HandoffMachine:
             return
         p = latch.target + (seen.hand - latch.hand)
         plane = result.plane
-        rot = target.rotation
         if plane is not None:
             n = np.asarray(plane.normal, dtype=float)
-            # Only the latched board's plane: a frame whose board is another surface (a
-            # plane of the hand, when the board is seen nearly edge-on and the gripper hides
-            # part of its sliver) would pull the target off the board.
-            if rot is None or abs(float(n @ rot[:, 0])) >= FOLLOW_PLANE_MIN_COS:
-                p = p - (float(n @ p) + float(plane.offset)) * n
+            p = p - (float(n @ p) + float(plane.offset)) * n
         cfg = self.config
         tau = cfg.target_filter_tau_s
         alpha = 1.0 if tau == 0.0 else 1.0 - math.exp(-cfg.dt_s / tau)

@@ -37,7 +37,7 @@ def _edges(obstacles: np.ndarray | None) -> BoardEdges:
 def test_a_finger_between_the_pads_makes_the_member_no_pinch() -> None:
     plain = _edges(None)
     assert plain.frame(NOMINAL) is not None
-    finger = _finger(plain, NOMINAL, 0.015, 0.5 * DEPTH)
+    finger = _finger(plain, NOMINAL, 0.018, 0.5 * DEPTH)
     assert _edges(finger).frame(NOMINAL) is None
 
 
@@ -45,11 +45,11 @@ def test_board_noise_a_far_finger_or_a_stray_return_leave_it_a_pinch() -> None:
     plain = _edges(None)
     near_plane = _finger(plain, NOMINAL, 0.5 * OBSTACLE_MIN_HEIGHT_M, 0.5 * DEPTH)
     assert _edges(near_plane).frame(NOMINAL) is not None  # the board's own depth noise
-    far_inside = _finger(plain, NOMINAL, 0.015, DEPTH + 0.03)  # beyond the pads' depth
+    far_inside = _finger(plain, NOMINAL, 0.018, DEPTH + 0.03)  # beyond the pads' depth
     assert _edges(far_inside).frame(NOMINAL) is not None
     above = _finger(plain, NOMINAL, 0.06, 0.5 * DEPTH)  # beyond the open fingers
     assert _edges(above).frame(NOMINAL) is not None
-    few = _finger(plain, NOMINAL, 0.015, 0.5 * DEPTH)[: OBSTACLE_MIN_POINTS - 1]
+    few = _finger(plain, NOMINAL, 0.018, 0.5 * DEPTH)[: OBSTACLE_MIN_POINTS - 1]
     assert _edges(few).frame(NOMINAL) is not None
 
 
@@ -57,7 +57,7 @@ def test_a_member_along_the_edge_clear_of_the_finger_stays_a_pinch() -> None:
     """The finger under the nominal member's pads; a member at the edge's end, or turned,
     pinches clear of it."""
     plain = _edges(None)
-    finger = _finger(plain, NOMINAL, 0.015, 0.5 * DEPTH)
+    finger = _finger(plain, NOMINAL, 0.018, 0.5 * DEPTH)
     edges = _edges(finger)
     side = GraspMember(0.0, 1.0, 1)
     turned = GraspMember(math.radians(30.0), 0.0, 1)
