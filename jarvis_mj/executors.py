@@ -191,8 +191,9 @@ def _ray(
 ) -> Results:
     """One Ray task per episode; Ray itself retries a task whose worker process died.
 
-    Leaving early cancels every task not yet reported (``force=True`` kills a running one's
-    worker process) and shuts down the Ray instance if it was started here.
+    Leaving early shuts down the Ray instance if it was started here (its workers go with it,
+    and any left are killed); on a cluster it joined, it cancels every task not yet reported
+    (``force=True`` kills a running one's worker process).
     """
     try:
         import ray
@@ -229,9 +230,15 @@ def _ray(
                 yield job, result
     except BaseException:  # KeyboardInterrupt, SIGTERM, GeneratorExit: stop every task
         stopped_early = True
-        for ref in refs:
-            with contextlib.suppress(Exception):  # finished meanwhile, or Ray already gone
-                ray.cancel(ref, force=True)
+        if not (started_here and address is None):
+            # On a cluster that outlives this batch, cancel each task (``force=True`` kills a
+            # running one's worker). A local instance started here is not: its shutdown below
+            # ends every worker, and cancelling a task while it reports back can trip an
+            # internal check that kills the driver (Ray's task manager race, e.g.
+            # ray-project/ray#54785), turning a clean SIGTERM exit into exit code 1.
+            for ref in refs:
+                with contextlib.suppress(Exception):  # finished meanwhile, or Ray already gone
+                    ray.cancel(ref, force=True)
         raise
     finally:
         if started_here:

@@ -295,7 +295,9 @@ def test_readers_count_each_episode_once_and_recover_a_record_glued_to_a_torn_li
 def test_a_second_writer_is_refused_at_once_naming_the_file(tmp_path: Path) -> None:
     short = _short(tmp_path)
     out = tmp_path / "out.jsonl"
-    first = Eval(_eval_args(short, out, 30, "--workers", "1"), tmp_path, "first")
+    # Far more episodes than it can finish while the two refused runs start (seconds each on a
+    # loaded machine): it is stopped with SIGTERM below, never left to end on its own.
+    first = Eval(_eval_args(short, out, 1000, "--workers", "1"), tmp_path, "first")
     try:
         first.wait_for_record(out)
         for extra in (["--resume"], []):  # neither may touch the file
