@@ -1,8 +1,8 @@
 """Benchmark: wall time of one HandoffController.step with collision avoidance active.
 
 The perceived forearm and hand are placed next to the arm (the nominal offer, with the board's
-points as perception gives them: a 100 x 80 mm board sampled every 4 mm), and the controller
-runs the approach and grasp on the planning model kinematically (its command fed back as the
+points as perception gives them: a 100 x 80 mm board sampled every 4 mm; the AoI's points: the
+board and 600 points on the hand's upper half), and the controller runs the approach and grasp on the planning model kinematically (its command fed back as the
 measured state), restarting from the ready pose every 300 steps. The same run is made with
 the grasp set (``ControllerConfig.grasp_set``) on (the default: ``step_*``) and off
 (``no_grasp_set_step_*``); ``grasp_set_search_*`` is the wall time of one scoring of the set
@@ -57,9 +57,18 @@ def _offer() -> PerceptionResult:
     a, b = (m.ravel() for m in np.meshgrid(grid, grid[np.abs(grid) <= 0.04]))
     edge = hand + 0.108 * z
     points = edge + (a[:, None] - 0.05) * z + b[:, None] * y
+    # The AoI as perception gives it: the board and the near side of the hand holding it
+    # (the grasp set checks that no finger is between a member's pads: BoardEdges(obstacles=)).
+    k = np.arange(1200) + 0.5
+    polar, azimuth = np.arccos(1.0 - 2.0 * k / k.size), np.pi * (1.0 + 5.0**0.5) * k
+    shell = np.column_stack(
+        [np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)]
+    )
+    fingers = hand + 0.02 * z + 0.05 * shell[shell[:, 2] > 0.0]  # the upper half
     return PerceptionResult(
         status=Status.OK,
         target_points=points,
+        aoi_points=np.vstack([points, fingers]),
         forearm=Capsule(elbow, hand, 0.05),
         hand_sphere=Sphere(hand + 0.02 * z, 0.06),
         grasp=GraspFrame(hand + 0.108 * z, rot),

@@ -216,11 +216,13 @@ def thin_pixels(
     origin: np.ndarray,
     jump: float,
     max_run: int,
+    only: np.ndarray,
 ) -> np.ndarray:
     """(N,) mask of the points on a structure at most ``max_run`` pixels thick in the image:
     along one of the four pixel directions (row, column, both diagonals) the run of
     depth-continuous pixels through the point (neighbours whose distance from ``origin``
-    differs by less than ``jump``) is ``max_run`` pixels or shorter.
+    differs by less than ``jump``) is ``max_run`` pixels or shorter. Only the points in
+    ``only`` (N,) are measured (the rest are False, though they still continue runs).
 
     A board seen within a few degrees of edge-on is such a sliver: across it lie the
     background, far behind, or no return; a surface seen from the front continues across
@@ -247,6 +249,8 @@ def thin_pixels(
         dist[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
         grid[(rows[i] - r_lo + pad) * w + cols[i] - c_lo + pad] = dist[i]
     for i in range(n):
+        if not only[i]:
+            continue
         p = (rows[i] - r_lo + pad) * w + cols[i] - c_lo + pad
         for step in (1, w, w + 1, w - 1):  # right, down, down-right, down-left
             run = 1
@@ -619,17 +623,17 @@ def _edge_on_candidate(
     the plane (their depth noise runs along the rays, which lie nearly in it).
     """
     n = points.shape[0]
-    thin = thin_pixels(points, rows, cols, origin, jump, max_run)
-    for i in range(n):
-        thin[i] = thin[i] and eligible[i]
+    best = np.zeros(n, np.bool_)
+    normal_b, offset_b, axes_b = np.zeros(3), 0.0, np.zeros((3, 2))
+    if np.count_nonzero(eligible) < min_points:  # most frames: the rounds took the board
+        return best, 0, normal_b, offset_b, axes_b
+    thin = thin_pixels(points, rows, cols, origin, jump, max_run, eligible)
     labels, k = linked_labels(rows, cols, thin, link)
     size = np.zeros(k, np.int64)
     for i in range(n):
         if labels[i] >= 0:
             size[labels[i]] += 1
-    best = np.zeros(n, np.bool_)
     n_best = 0
-    normal_b, offset_b, axes_b = np.zeros(3), 0.0, np.zeros((3, 2))
     for c in range(k):
         if size[c] < min_points or size[c] <= n_best:
             continue

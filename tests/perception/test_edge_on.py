@@ -40,7 +40,7 @@ def test_thin_pixels_are_slivers_not_surfaces() -> None:
         depth[30 + k // 10, 30 + k] = 1.2 + 0.04 * k
     depth[10:12, 40:58] = 1.5  # a 2-pixel band: thin across
     pts, rows, cols = _cloud(depth)
-    thin = kernels.thin_pixels(pts, rows, cols, ORIGIN, 0.03, 3)
+    thin = kernels.thin_pixels(pts, rows, cols, ORIGIN, 0.03, 3, np.ones(len(pts), bool))
     surface = (rows >= 5) & (rows < 25) & (cols >= 5) & (cols < 25)
     interior = surface & (rows >= 8) & (rows < 22) & (cols >= 8) & (cols < 22)
     assert not thin[interior].any()
