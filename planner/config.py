@@ -75,6 +75,7 @@ _RANGES: dict[str, Range] = {
     "grasp_set_max_evaluations": Range(0, 200, integer=True),
     "grasp_set_edge_window_s": Range(0.0, 5.0),
     "grasp_set_max_evaluations_blocked": Range(0, 200, integer=True),
+    "grasp_set_min_insertion_depth_m": Range(0.0, 0.05),
 }
 
 
@@ -201,6 +202,16 @@ class ControllerConfig:
             further (±30°) clear it: with 8, ``steep`` seeds 1002 and 1027 waited all
             episode with every scored member blocked; with 24 both succeed. Typical offers
             stop at 8 (the cost of the search is unchanged there).
+        grasp_set_min_insertion_depth_m: a member blocked at ``insertion_depth_m`` (the open
+            fingers within ``contact_min_distance_m`` + 5 mm of the perceived hand) is
+            scored again with the TCP only this far past the edge [m]; if that clears the
+            hand it is in, ranked after the members at full depth of the same cost, and the
+            controller inserts it only so far. 12 mm: the fingertip pad (the Menagerie
+            2F-85's outer pad box, 18.8 mm along the approach, reaching 4.4 mm beyond the
+            pinch site) lies 16 of its 19 mm on the board (at 20 mm all of it, and 6 mm of the
+            inner pad). A small board held near its edge left every member blocked by a
+            few millimetres (``steep`` seeds 1027 and 5013 waited all episode). At or above
+            ``insertion_depth_m``: no such fallback.
     """
 
     solver: str = "daqp"
@@ -270,6 +281,7 @@ class ControllerConfig:
     grasp_set_max_evaluations: int = 8
     grasp_set_edge_window_s: float = 0.5
     grasp_set_max_evaluations_blocked: int = 24
+    grasp_set_min_insertion_depth_m: float = 0.012
 
     def __post_init__(self) -> None:
         available = tuple(qpsolvers.available_solvers)

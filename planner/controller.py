@@ -377,6 +377,12 @@ class _Alternatives:
     def keeps_flip(self) -> bool:
         return self.controller._member_in_use
 
+    def insertion_depth_m(self) -> float:
+        chooser = self.controller.grasp_set
+        if chooser is None:
+            return self.controller.config.insertion_depth_m
+        return chooser.insertion_depth_m
+
     def switch(self, k: Cycle) -> GraspFrame | None:
         c = self.controller
         if c.grasp_set is None:

@@ -106,6 +106,7 @@ W_CLEARANCE = 1.0
 W_MOTION = 0.1
 W_ANGLE = 1.0  # per radian of angle
 W_OFFSET = 0.3  # per unit of offset
+W_SHALLOW = 1.0  # per unit of insertion given up (a shallower pinch holds less of the board)
 
 
 @dataclass(frozen=True, order=True)
@@ -437,6 +438,9 @@ class MemberScore:
         excluded: why it is out ("" when it is in): ``in_hand`` (the grasp point inside
             perception's hand sphere; the IK figures are then nan), ``unreachable``,
             ``near_person`` or ``blocked``.
+        insertion_depth_m: how far past the edge the TCP goes for this member [m]: the
+            config's ``insertion_depth_m``, or ``grasp_set_min_insertion_depth_m`` where the
+            full depth is blocked by the hand and the shallower one is not.
     """
 
     member: GraspMember
@@ -449,6 +453,7 @@ class MemberScore:
     grasp_clearance_m: float
     q: np.ndarray
     excluded: str = ""
+    insertion_depth_m: float = math.nan
 
 
 class GraspSetSearch:
@@ -533,7 +538,7 @@ class GraspSetSearch:
             # The pinch would be inside the person's hand (no IK needed to say so).
             nan = math.nan
             q = np.array(q_now, dtype=float)
-            return MemberScore(member, frame, math.inf, nan, nan, nan, nan, nan, q, "in_hand")
+            return MemberScore(member, frame, math.inf, nan, nan, nan, nan, nan, q, "in_hand", nan)
         d.qpos[:] = source.qpos
         d.mocap_pos[:] = source.mocap_pos
         d.mocap_quat[:] = source.mocap_quat
@@ -543,6 +548,20 @@ class GraspSetSearch:
         clear_pre = self._clearance(q_pre)
         q, res = self._ik(q_pre, pose[:3, 3], pose[:3, :3], IK_GRASP_ITERATIONS)
         clear = self._clearance(q)
+        depth = cfg.insertion_depth_m
+        limit = cfg.contact_min_distance_m + BLOCKED_MARGIN_M
+        shallow = cfg.grasp_set_min_insertion_depth_m
+        if clear < limit and shallow < depth:
+            # The open fingers would straddle the board too near the hand: a shallower
+            # pinch of the same edge, if it clears the hand, is in (see the config).
+            pose_s = grasp_tcp_pose(frame.position, frame.rotation, shallow, self.axes)
+            q_s, res_s = self._ik(q_pre, pose_s[:3, 3], pose_s[:3, :3], IK_GRASP_ITERATIONS)
+            clear_s = self._clearance(q_s)
+            if clear_s >= limit:
+                q, res, clear, depth = q_s, res_s, clear_s, shallow
+            else:  # the scratch state back at the full-depth grasp
+                d.qpos[self.arm_qpos] = q
+                mujoco.mj_kinematics(self.model, d)
         margin = float(np.min(np.minimum(q - self.lo, self.hi - q)))
         mujoco.mj_comPos(self.model, d)
         mujoco.mj_jacSite(self.model, d, self._jacp, self._jacr, self.site_id)
@@ -554,13 +573,13 @@ class GraspSetSearch:
             excluded = "unreachable"
         elif clear_pre < cfg.grasp_set_person_margin_m:
             excluded = "near_person"
-        elif clear < cfg.contact_min_distance_m + BLOCKED_MARGIN_M:
+        elif clear < limit:
             excluded = "blocked"
         cost = math.inf
         if excluded == "blocked":
             # The collision limit will stop the straight-in short of this grasp. Ranked after
             # every member that is in (least blocked first), kept only when none is.
-            cost = BLOCKED_COST + (cfg.contact_min_distance_m + BLOCKED_MARGIN_M - clear) / 0.01
+            cost = BLOCKED_COST + (limit - clear) / 0.01
         elif not excluded:
             cost = (
                 W_RESIDUAL * residual
@@ -571,9 +590,10 @@ class GraspSetSearch:
                 + W_MOTION * float(np.linalg.norm(q_pre - q_now))
                 + W_ANGLE * abs(member.angle_rad)
                 + W_OFFSET * abs(member.offset)
+                + W_SHALLOW * (cfg.insertion_depth_m - depth) / cfg.insertion_depth_m
             )
         return MemberScore(
-            member, frame, cost, residual, margin, manip, clear_pre, clear, q, excluded
+            member, frame, cost, residual, margin, manip, clear_pre, clear, q, excluded, depth
         )
 
 
@@ -629,6 +649,16 @@ class GraspChooser:
     def member(self) -> GraspMember | None:
         """The chosen member (None before any)."""
         return self._choice.member
+
+    @property
+    def insertion_depth_m(self) -> float:
+        """How far past the edge the TCP goes for the chosen member [m]: its last scoring's
+        (``MemberScore.insertion_depth_m``), the config's ``insertion_depth_m`` before any."""
+        ch = self._choice
+        for s in ch.ranking:
+            if s.member == ch.member and math.isfinite(s.insertion_depth_m):
+                return s.insertion_depth_m
+        return self.config.insertion_depth_m
 
     def edges_of(
         self,

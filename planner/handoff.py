@@ -82,6 +82,10 @@ class GraspAlternatives(Protocol):
         """Give the current member up; the grasp frame of the best other one, or None."""
         ...
 
+    def insertion_depth_m(self) -> float:
+        """How far past the edge the TCP goes for the chosen member [m]."""
+        ...
+
 
 @dataclass
 class _Seen:
@@ -533,10 +537,18 @@ class HandoffMachine:
         if self.alternatives is not None and self.alternatives.keeps_flip():
             ref = None  # the member's flip is part of the choice
         self.grasp_pose = grasp_tcp_pose(
-            target.position, target.rotation, cfg.insertion_depth_m, self.axes, ref
+            target.position, target.rotation, self._insertion_depth(), self.axes, ref
         )
         self.goal_r = self.grasp_pose[:3, :3]
         self.goal_p = pregrasp_position(target.position, target.rotation, cfg.standoff_m)
+
+    def _insertion_depth(self) -> float:
+        """How far past the edge the TCP goes [m]: the chosen member's depth when the target
+        is a member of the grasp set, else ``insertion_depth_m``."""
+        alt = self.alternatives
+        if alt is not None and alt.keeps_flip():
+            return alt.insertion_depth_m()
+        return self.config.insertion_depth_m
 
     def work_grasp(self, k: Cycle) -> None:
         """Straight in along grasp -z to the grasp pose of the latched target, which follows
@@ -547,7 +559,7 @@ class HandoffMachine:
         self.grasp_pose = grasp_tcp_pose(
             target.position,
             target.rotation,
-            self.config.insertion_depth_m,
+            self._insertion_depth(),
             self.axes,
             self.grasp_pose[:3, :3],
         )

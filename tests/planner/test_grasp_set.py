@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import mujoco
 import numpy as np
 import pytest
 from handoff_sim import NOMINAL_GRASP, NOMINAL_Z, grasp_rotation, make_controller, offer
@@ -211,6 +212,9 @@ class _TwoOthers:
     def keeps_flip(self) -> bool:
         return True
 
+    def insertion_depth_m(self) -> float:
+        return ControllerConfig().insertion_depth_m
+
     def switch(self, k):
         self.left -= 1
         self.switched_at.append(k.t)
@@ -334,3 +338,88 @@ def test_a_member_pinching_inside_the_perceived_hand_is_out(controller) -> None:
         assert s.excluded != "in_hand"
     finally:
         search.hand = None
+
+
+def _score_with_hand(c, member: GraspMember, frame: GraspFrame, center: np.ndarray) -> MemberScore:
+    c.reset(c.ready_q)
+    c.obstacles.set_hand(c._data, center, 0.03)
+    try:
+        return c.grasp_set.search.score(member, frame, c.ready_q, c._data)
+    finally:
+        c.obstacles.park_hand(c._data)
+
+
+def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller) -> None:
+    """With the hand so near the edge that the open fingers at ``insertion_depth_m`` come
+    within the contact limit of it, the same pinch only ``grasp_set_min_insertion_depth_m``
+    past the edge is in (and clears the hand); without the fallback it is blocked; a hand
+    farther away gets the full depth."""
+    full_only = make_controller(ControllerConfig(grasp_set_min_insertion_depth_m=DEPTH))
+    shallow = CFG.grasp_set_min_insertion_depth_m
+    limit = CFG.contact_min_distance_m + 0.005
+    grasp, pts, _ = board("rect", 30.0, 0.0)
+    edges = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH)
+    member = GraspMember(0.0, 0.0, 1)
+    frame = edges.frame(member)
+    assert frame is not None
+    inward = -frame.rotation[:, 2]  # from the edge toward the person's hand
+    fallbacks = 0
+    for gap_mm in range(30, 60, 2):  # the hand sphere (3 cm) centre this far in from the edge
+        center = frame.position + 1e-3 * gap_mm * inward
+        s = _score_with_hand(controller, member, frame, center)
+        ref = _score_with_hand(full_only, member, frame, center)
+        assert ref.insertion_depth_m == DEPTH
+        if ref.excluded != "blocked":
+            assert s.insertion_depth_m == DEPTH and s.excluded == ref.excluded
+            continue
+        if s.excluded:
+            assert s.excluded == "blocked" and s.insertion_depth_m == DEPTH
+            continue
+        fallbacks += 1
+        assert s.insertion_depth_m == shallow
+        assert s.grasp_clearance_m >= limit > ref.grasp_clearance_m
+        assert s.residual_m <= CFG.grasp_set_reach_tolerance_m
+        # Its TCP is where the shallower pinch puts it.
+        pose = grasp_tcp_pose(frame.position, frame.rotation, shallow, AXES)
+        d = full_only.grasp_set.search.data
+        d.qpos[full_only.grasp_set.search.arm_qpos] = s.q
+        mujoco.mj_kinematics(full_only.grasp_set.search.model, d)
+        site = full_only.grasp_set.search.site_id
+        assert np.linalg.norm(d.site_xpos[site] - pose[:3, 3]) < 2e-3
+    assert fallbacks >= 2  # hands at a few distances are cleared only by the shallow pinch
+
+
+class _ShallowMember(_TwoOthers):
+    """Grasp alternatives whose chosen member pinches ``depth`` past the edge."""
+
+    def __init__(self, depth: float) -> None:
+        super().__init__()
+        self.depth = depth
+
+    def insertion_depth_m(self) -> float:
+        return self.depth
+
+
+def test_the_grasp_goes_only_as_deep_as_the_chosen_member() -> None:
+    """The straight-in ends ``insertion_depth_m`` of the chosen member past the edge (the
+    shallower pinch of a member blocked at full depth), not the config's."""
+    cfg = ControllerConfig(offer_settle_s=0.0)
+    depth = cfg.grasp_set_min_insertion_depth_m
+    m = HandoffMachine(cfg, AXES, np.eye(3))
+    m.alternatives = _ShallowMember(depth)
+    tcp, rot = np.array(cfg.ready_position_m), np.eye(3)
+    for i in range(int(8.0 * 30)):
+        t = i / 30.0
+        m.perceive(offer(), t)
+        m.step(Cycle(t, tcp, rot, 0.0, 0.0))
+        tcp, rot = m.goal_p.copy(), m.goal_r.copy()  # the arm follows its goal exactly
+        if m.phase is Phase.GRASP:
+            break
+    assert m.phase is Phase.GRASP
+    target = m.target
+    assert target.position is not None and target.rotation is not None
+    expected = target.position - depth * target.rotation[:, 2]
+    assert np.allclose(m.goal_p, expected, atol=1e-9)
+    assert not np.allclose(
+        m.goal_p, target.position - cfg.insertion_depth_m * target.rotation[:, 2]
+    )
