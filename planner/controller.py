@@ -275,6 +275,8 @@ class HandoffController:
         if not result.ok:
             return str(result.status.value)
         chooser = self.grasp_set
+        if chooser is not None and chooser.no_pinch:
+            return "grasp_set_no_pinch"
         if chooser is not None and chooser.all_out:
             counts: dict[str, int] = {}
             for score in chooser.scores:
@@ -335,6 +337,11 @@ class HandoffController:
             if machine.phase is not Phase.APPROACH and chooser.all_out:
                 # Every pinch of this offer is out (none reachable clear of the person):
                 # none is taken up; the set is scored again as the offer changes.
+                self._member_in_use = False
+                return dataclasses.replace(result, grasp=None)
+            if chooser.no_pinch:
+                # A board with no valid pinch at all (the person's fingers between the pads
+                # of every member): perception's own grasp would pinch them too. No offer.
                 self._member_in_use = False
                 return dataclasses.replace(result, grasp=None)
             if frame is not None:

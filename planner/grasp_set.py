@@ -76,8 +76,19 @@ MIN_BOARD_POINTS = 20
 OBSTACLE_MIN_HEIGHT_M = 0.015
 # ...and no farther than the open 2F-85's fingers reach on either side (85 mm apart)...
 OBSTACLE_MAX_HEIGHT_M = 0.045
-# ...within this of the pads' footprint on the board (their width, the insertion depth)...
+# ...within this of the pads' footprint on the board: their width, and from the edge to
+# where the closed pads' tips reach (the insertion depth and PAD_CLOSED_REACH_M), and
+# OBSTACLE_DEPTH_MARGIN_M beyond that, inward...
 OBSTACLE_MARGIN_M = 0.005
+# ...the straight-in ends up to ~6 mm deeper than planned relative to a hand that moves
+# (5.6 mm in steep seed 7033) and the camera sees a finger's top, not its rounded end (a 9 mm
+# radius): 15 mm. At 5 mm the closing pad caught a finger seen 5.4 cm in from the edge.
+OBSTACLE_DEPTH_MARGIN_M = 0.015
+# How far past the pinch site the pads' tips reach once closed on a board [m]: the 2F-85's
+# linkage moves them along the approach as it closes, from 4.5 mm past the pinch site open to
+# 17.8 mm closed on the 1.6 mm board (the Menagerie model; tests/planner/test_pads_clear.py
+# measures it).
+PAD_CLOSED_REACH_M = 0.018
 # ...this many of them (a few stray returns are not a finger) make the member no pinch.
 OBSTACLE_MIN_POINTS = 5
 # Short DLS IK used to score members: iterations per pose, damping, largest joint step [rad],
@@ -227,7 +238,9 @@ class BoardEdges:
         valid when each of ``PAD_BINS`` bins across the pad width holds board within
         ``max_recess_m`` of that edge (one compiled pass: :func:`_edge_pinch`), and nothing
         else lies between the pads: fewer than ``OBSTACLE_MIN_POINTS`` obstacle points
-        within the pads' footprint (``OBSTACLE_MARGIN_M`` around it) between
+        within the closed pads' footprint (from ``OBSTACLE_MARGIN_M`` outside the edge to
+        ``edge_depth_m`` + ``PAD_CLOSED_REACH_M`` + ``OBSTACLE_DEPTH_MARGIN_M`` inside it,
+        ``OBSTACLE_MARGIN_M`` either side of the pads' width) between
         ``OBSTACLE_MIN_HEIGHT_M`` and ``OBSTACLE_MAX_HEIGHT_M`` off the plane."""
         if self.uv.shape[0] < MIN_BOARD_POINTS:
             return None
@@ -250,7 +263,7 @@ class BoardEdges:
             u_c,
             edge_v,
             self.pad_half_width_m + OBSTACLE_MARGIN_M,
-            self.edge_depth_m + OBSTACLE_MARGIN_M,
+            self.edge_depth_m + PAD_CLOSED_REACH_M + OBSTACLE_DEPTH_MARGIN_M,
             OBSTACLE_MARGIN_M,
             OBSTACLE_MIN_POINTS,
         ):
@@ -633,6 +646,9 @@ class GraspChooser:
         self.search_count = 0
         self.scores: list[MemberScore] = []
         self.edges: BoardEdges | None = None
+        # The last offer's board has enough points for a set, and no member is a valid pinch
+        # of it (its edge narrower than the pads, or the person's fingers between them).
+        self.no_pinch = False
         self._choice = _Choice()
         # (t, member, frame, how far out its edge lies along its approach axis [m])
         self._history: collections.deque[tuple[float, GraspMember, GraspFrame, float]] = (
@@ -643,6 +659,7 @@ class GraspChooser:
         """Forget the choice and every member given up on."""
         self._choice = _Choice()
         self.edges, self.scores = None, []
+        self.no_pinch = False
         self._history.clear()
 
     @property
@@ -787,6 +804,7 @@ class GraspChooser:
         (before the approach; during it the member changes only through :meth:`switch`)."""
         cfg, ch = self.config, self._choice
         self._tcp_r = np.array(tcp_r, dtype=float)
+        self.no_pinch = False
         edges = self.edges_of(result, tcp_p, tcp_r)
         if edges is None:
             return None
@@ -801,6 +819,7 @@ class GraspChooser:
             ch.member = self._default(edges, tcp_r)
             ch.searched_t = -math.inf
             if ch.member is None:
+                self.no_pinch = True
                 return None
         due = t - ch.searched_t >= cfg.grasp_set_recheck_s
         # During the approach the set is scored only while nothing has been scored yet.
@@ -808,7 +827,10 @@ class GraspChooser:
             self._search(edges, q, source, t)
         if ch.member is None:
             return None
-        return self._outermost(ch.member, edges.frame(ch.member), t)
+        frame = edges.frame(ch.member)
+        if frame is None:
+            self.no_pinch = all(edges.frame(m) is None for m in self.members)
+        return self._outermost(ch.member, frame, t)
 
     def _outermost(
         self, member: GraspMember, frame: GraspFrame | None, t: float

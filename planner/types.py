@@ -65,7 +65,9 @@ class Command:
             status when it has no grasp (``"target_too_small"``, ``"hand_not_offered"``,
             ...; ``"no_perception"`` when no result arrived), ``"grasp_set_<why>"`` when
             every member of the grasp set is out (the most common exclusion:
-            ``in_hand``, ``unreachable``, ``near_person``, ``blocked``), else the state
+            ``in_hand``, ``unreachable``, ``near_person``, ``blocked``),
+            ``"grasp_set_no_pinch"`` when no member is a valid pinch of the perceived board
+            (its edge narrower than the pads, or the person's fingers between them), else the state
             machine's (:meth:`planner.handoff.HandoffMachine.wait_cause`: ``settling``,
             ``retry_pause``, ``given_up``, ...), or ``offer`` (one is available: the robot
             sets out next cycle, as when BACK_OFF has just ended in WAIT).
