@@ -170,6 +170,7 @@ class BoardEdges:
         max_recess_m: float,
         gripper: tuple[np.ndarray, np.ndarray] | None = None,
         obstacles: np.ndarray | None = None,
+        shallow_depth_m: float | None = None,
     ) -> None:
         """``points`` (M, 3) board points [m]; ``edge_depth_m`` [m]: how far in from its
         outermost point the edge facing a direction counts (the insertion depth);
@@ -178,7 +179,9 @@ class BoardEdges:
         wrist): points within ``SELF_RADIUS_M`` of that segment (``SELF_LENGTH_M`` long) are
         the robot's own and are dropped; ``obstacles``: (K, 3) other perceived points (the
         AoI's): a member with ``OBSTACLE_MIN_POINTS`` of them between its pads, off the
-        board plane, is no pinch (the person's fingers on the board; see :meth:`frame`)."""
+        board plane, is no pinch (the person's fingers on the board; see :meth:`frame`);
+        ``shallow_depth_m`` [m]: a shallower insertion whose closed pads may clear them
+        (:meth:`depth_cap`)."""
         rot = np.asarray(grasp.rotation, dtype=float)
         self.origin = np.asarray(grasp.position, dtype=float)
         self.x, self.y0, self.z0 = rot[:, 0].copy(), rot[:, 1].copy(), rot[:, 2].copy()
@@ -197,6 +200,12 @@ class BoardEdges:
         self.pad_half_width_m = float(pad_half_width_m)
         self.edge_depth_m = float(edge_depth_m)
         self.max_recess_m = float(max_recess_m)
+        self.shallow_depth_m = (
+            None
+            if shallow_depth_m is None or shallow_depth_m >= edge_depth_m
+            else float(shallow_depth_m)
+        )
+        self._caps: dict[GraspMember, float] = {}  # members pinched only shallower
         # (K, 3): the obstacle points' in-plane coordinates and height off the plane
         self.obstacle_uvh = np.zeros((0, 3))
         if obstacles is not None and len(obstacles):
@@ -213,6 +222,25 @@ class BoardEdges:
                 OBSTACLE_MIN_HEIGHT_M,
                 OBSTACLE_MAX_HEIGHT_M,
             )
+
+    def _between(self, angle: float, u_c: float, edge_v: float, depth: float) -> bool:
+        """Obstacle points where the pads of a pinch ``depth`` past the edge close."""
+        return self.obstacle_uvh.shape[0] >= OBSTACLE_MIN_POINTS and _between_pads(
+            self.obstacle_uvh,
+            angle,
+            u_c,
+            edge_v,
+            self.pad_half_width_m + OBSTACLE_MARGIN_M,
+            depth + PAD_CLOSED_REACH_M + OBSTACLE_DEPTH_MARGIN_M,
+            OBSTACLE_MARGIN_M,
+            OBSTACLE_MIN_POINTS,
+        )
+
+    def depth_cap(self, member: GraspMember) -> float | None:
+        """How far past the edge the TCP may go for ``member`` as its last :meth:`frame` found
+        it [m]: ``shallow_depth_m`` when something lies where the pads close at the full
+        depth but not at that one, else None (no cap)."""
+        return self._caps.get(member)
 
     @property
     def centroid(self) -> np.ndarray:
@@ -257,17 +285,14 @@ class BoardEdges:
         )
         if math.isnan(u_c):
             return None
-        if self.obstacle_uvh.shape[0] >= OBSTACLE_MIN_POINTS and _between_pads(
-            self.obstacle_uvh,
-            member.angle_rad,
-            u_c,
-            edge_v,
-            self.pad_half_width_m + OBSTACLE_MARGIN_M,
-            self.edge_depth_m + PAD_CLOSED_REACH_M + OBSTACLE_DEPTH_MARGIN_M,
-            OBSTACLE_MARGIN_M,
-            OBSTACLE_MIN_POINTS,
-        ):
-            return None  # the person's fingers (or something else) lie between the pads
+        self._caps.pop(member, None)
+        if self._between(member.angle_rad, u_c, edge_v, self.edge_depth_m):
+            # The person's fingers (or something else) lie where the closed pads reach; a
+            # shallower pinch may close short of them.
+            shallow = self.shallow_depth_m
+            if shallow is None or self._between(member.angle_rad, u_c, edge_v, shallow):
+                return None
+            self._caps[member] = shallow
         x, y, z = self.axes(member)
         c, s = math.cos(member.angle_rad), math.sin(member.angle_rad)
         t = c * self.y0 - s * self.z0
@@ -541,10 +566,12 @@ class GraspSetSearch:
         frame: GraspFrame,
         q_now: np.ndarray,
         source: mujoco.MjData,
+        depth_cap: float | None = None,
     ) -> MemberScore:
         """Score ``member`` (grasp ``frame``) from arm angles ``q_now`` (6,) [rad]; the
         obstacles' poses and the gripper joints are read from ``source`` (the controller's
-        planning data)."""
+        planning data). ``depth_cap`` [m]: the TCP goes at most this far past the edge
+        (:meth:`BoardEdges.depth_cap`)."""
         cfg, d = self.config, self.data
         hand = self.hand
         if hand is not None and _dist(frame.position, hand.center) < hand.radius_m:
@@ -555,13 +582,15 @@ class GraspSetSearch:
         d.qpos[:] = source.qpos
         d.mocap_pos[:] = source.mocap_pos
         d.mocap_quat[:] = source.mocap_quat
-        pose = grasp_tcp_pose(frame.position, frame.rotation, cfg.insertion_depth_m, self.axes)
+        depth = (
+            cfg.insertion_depth_m if depth_cap is None else min(cfg.insertion_depth_m, depth_cap)
+        )
+        pose = grasp_tcp_pose(frame.position, frame.rotation, depth, self.axes)
         pre = pregrasp_position(frame.position, frame.rotation, cfg.standoff_m)
         q_pre, res_pre = self._ik(np.asarray(q_now, float), pre, pose[:3, :3], IK_PRE_ITERATIONS)
         clear_pre = self._clearance(q_pre)
         q, res = self._ik(q_pre, pose[:3, 3], pose[:3, :3], IK_GRASP_ITERATIONS)
         clear = self._clearance(q)
-        depth = cfg.insertion_depth_m
         limit = cfg.contact_min_distance_m + BLOCKED_MARGIN_M
         shallow = cfg.grasp_set_min_insertion_depth_m
         if clear < limit and shallow < depth:
@@ -706,6 +735,7 @@ class GraspChooser:
             0.5 * cfg.insertion_depth_m,
             gripper,
             result.aoi_points,
+            cfg.grasp_set_min_insertion_depth_m,
         )
         return edges if edges.uv.shape[0] >= MIN_BOARD_POINTS else None
 
@@ -756,7 +786,7 @@ class GraspChooser:
             for g, f in pair:
                 if len(scores) >= (limit if any_in else extended):
                     break
-                score = self.search.score(g, f, q, source)
+                score = self.search.score(g, f, q, source, edges.depth_cap(g))
                 scores.append(score)
                 if not score.excluded:
                     any_in = True

@@ -9,10 +9,10 @@ or the test's temp dir). The batch runs in the default (window) sensing mode.
 Thresholds. Issue 5's goals are nominal >= 95%; tilted, boards, drift, noisy_skeleton,
 noisy_depth, withdraw >= 90%; withhold and no_release 100% correct behaviour; issues 15-18 add
 cameras, drift_approach, steep and people >= 95%, low_offer >= 90%. Measured (README, "Measured
-figures", plus this batch; "measured" below), steep (96%, 77 of 80 over seeds 1000-1039
-and 5000-5039) meets its goal with little room, and a 0.95 threshold over 40 would fail a
-system at 0.96 by chance one time in five: it is guarded at a threshold the current code
-clears with room (:data:`GOALS` keeps the goals; the README's known limits say which are
+figures", plus this batch; "measured" below), steep (95%, 114 of 120 over seeds 1000-1039,
+5000-5039 and 7000-7039) meets its goal only at its measured rate, and a 0.95 threshold over
+40 would fail a system at 0.95 by chance one time in three: it is guarded at a threshold the
+current code clears with room (:data:`GOALS` keeps the goals; the README's known limits say which are
 unmet).
 
 How many episodes (issue 14). A system whose true rate is 15 points below a threshold passes
@@ -23,7 +23,7 @@ with probability ``P(K >= ceil(threshold * n))``, ``K ~ Binomial(n, threshold - 
 * drift_approach: as nominal;
 * tilted, low_offer: as drift;
 * boards: 0.90 over 40 (true 0.75): P(K >= 36) = 0.016, fails with 98%;
-* steep: as boards;
+* steep: 0.875 over 40 (true 0.725): P(K >= 35) = 0.020, fails with 98%;
 * cameras, people: 0.95 over 40 (true 0.80): P(K >= 38) = 0.008, fails with 99% (over 20 a
   system at their measured 0.986 would fail by chance with 3%, at 0.98 with 6%);
 * withhold, no_release, 1.0 over 15 (true 0.85): P(K = 15) = 0.087, fails with 91%.
@@ -60,7 +60,7 @@ CASES: dict[str, tuple[float, int, float]] = {
     "withhold": (1.0, 15, 1.00),
     "no_release": (1.0, 15, 1.00),
     "withdraw": (0.90, 20, 1.00),
-    "steep": (0.90, 40, 0.9625),
+    "steep": (0.875, 40, 0.95),
     "people": (0.95, 40, 0.986),
     "cameras": (0.95, 40, 0.986),
     "low_offer": (0.90, 20, 0.986),

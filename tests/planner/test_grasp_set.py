@@ -280,7 +280,7 @@ class _StubSearch:
         self.scored: list[GraspMember] = []
         self.hand = None
 
-    def score(self, member, frame, q_now, source) -> MemberScore:
+    def score(self, member, frame, q_now, source, depth_cap=None) -> MemberScore:
         self.scored.append(member)
         blocked = abs(member.angle_rad) < self.clear_rad - 1e-9
         cost = 10.0 if blocked else abs(member.angle_rad)
@@ -423,3 +423,25 @@ def test_the_grasp_goes_only_as_deep_as_the_chosen_member() -> None:
     assert not np.allclose(
         m.goal_p, target.position - cfg.insertion_depth_m * target.rotation[:, 2]
     )
+
+
+def test_a_depth_cap_is_how_deep_the_member_goes(controller) -> None:
+    """A member capped shallower (fingers where the full-depth pads close) is scored, and
+    reached, only that far past the edge."""
+    grasp, pts, _ = board("rect", 30.0, 0.0)
+    member = GraspMember(0.0, 0.0, 1)
+    frame = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH).frame(member)
+    assert frame is not None
+    cap = CFG.grasp_set_min_insertion_depth_m
+    c = controller
+    c.reset(c.ready_q)
+    search = c.grasp_set.search
+    s = search.score(member, frame, c.ready_q, c._data, cap)
+    assert not s.excluded and s.insertion_depth_m == cap
+    full = search.score(member, frame, c.ready_q, c._data)
+    assert full.insertion_depth_m == DEPTH and full.cost < s.cost  # the cap costs
+    d = search.data
+    d.qpos[search.arm_qpos] = s.q
+    mujoco.mj_kinematics(search.model, d)
+    pose = grasp_tcp_pose(frame.position, frame.rotation, cap, AXES)
+    assert np.linalg.norm(d.site_xpos[search.site_id] - pose[:3, 3]) < 2e-3

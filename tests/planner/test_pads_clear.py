@@ -13,6 +13,7 @@ from test_grasp_set import DEPTH, PAD_W, board
 
 from jarvis_mj.scene import SceneConfig, build_planning_model
 from planner.grasp_set import (
+    OBSTACLE_DEPTH_MARGIN_M,
     OBSTACLE_MARGIN_M,
     OBSTACLE_MIN_HEIGHT_M,
     OBSTACLE_MIN_POINTS,
@@ -144,3 +145,29 @@ def test_with_fingers_between_the_pads_of_every_member_the_robot_waits() -> None
             assert "grasp_set_no_pinch" in waits, waits
         else:
             assert Phase.APPROACH in phases, (phases, waits)
+
+
+def test_fingers_only_the_full_depth_pads_reach_leave_a_shallower_pinch() -> None:
+    """A finger the closed pads reach at the full insertion depth but not at the shallower
+    one: the member is a pinch only that deep (``depth_cap``); nearer, no pinch at all."""
+    shallow = 0.012
+    plain = _edges(None)
+    grasp, pts, _ = board("rect", 0.0, 0.0)
+
+    def edges(obstacles: np.ndarray, shallow_depth_m: float | None) -> BoardEdges:
+        return BoardEdges(
+            grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH, obstacles=obstacles,
+            shallow_depth_m=shallow_depth_m,
+        )  # fmt: skip
+
+    reach = PAD_CLOSED_REACH_M + OBSTACLE_DEPTH_MARGIN_M
+    between = _finger(plain, NOMINAL, 0.018, 0.5 * (shallow + DEPTH) + reach + 0.005)
+    assert edges(between, None).frame(NOMINAL) is None
+    capped = edges(between, shallow)
+    assert capped.frame(NOMINAL) is not None
+    assert capped.depth_cap(NOMINAL) == shallow
+    near = _finger(plain, NOMINAL, 0.018, shallow + reach - 0.002)
+    assert edges(near, shallow).frame(NOMINAL) is None
+    far = _finger(plain, NOMINAL, 0.018, DEPTH + reach + 0.01)
+    assert edges(far, shallow).frame(NOMINAL) is not None
+    assert edges(far, shallow).depth_cap(NOMINAL) is None
