@@ -211,7 +211,9 @@ class ControllerConfig:
             pinch site) lies 16 of its 19 mm on the board (at 20 mm all of it, and 6 mm of the
             inner pad). A small board held near its edge left every member blocked by a
             few millimetres (``steep`` seeds 1027 and 5013 waited all episode). At or above
-            ``insertion_depth_m``: no such fallback.
+            ``insertion_depth_m``: no such fallback, the default: at 12 mm the pinch beside
+            the hand closed a pad on the person's finger (``withdraw`` seed 1014, re-offered
+            after a withdrawal), which the hand sphere's clearance does not see.
     """
 
     solver: str = "daqp"
@@ -281,7 +283,7 @@ class ControllerConfig:
     grasp_set_max_evaluations: int = 8
     grasp_set_edge_window_s: float = 0.5
     grasp_set_max_evaluations_blocked: int = 24
-    grasp_set_min_insertion_depth_m: float = 0.012
+    grasp_set_min_insertion_depth_m: float = 0.02
 
     def __post_init__(self) -> None:
         available = tuple(qpsolvers.available_solvers)

@@ -25,6 +25,7 @@ CFG = ControllerConfig()
 PAD_W = CFG.grasp_set_pad_half_width_m
 DEPTH = CFG.insertion_depth_m
 SPACING_M = 0.003
+SHALLOW = 0.012  # grasp_set_min_insertion_depth_m where the fallback is on (off by default)
 
 
 def _inside(shape: str, a: np.ndarray, b: np.ndarray, half_l: float, half_w: float) -> np.ndarray:
@@ -354,8 +355,10 @@ def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller
     within the contact limit of it, the same pinch only ``grasp_set_min_insertion_depth_m``
     past the edge is in (and clears the hand); without the fallback it is blocked; a hand
     farther away gets the full depth."""
-    full_only = make_controller(ControllerConfig(grasp_set_min_insertion_depth_m=DEPTH))
-    shallow = CFG.grasp_set_min_insertion_depth_m
+    assert CFG.grasp_set_min_insertion_depth_m == DEPTH  # off by default
+    full_only = controller
+    controller = make_controller(ControllerConfig(grasp_set_min_insertion_depth_m=SHALLOW))
+    shallow = SHALLOW
     limit = CFG.contact_min_distance_m + 0.005
     grasp, pts, _ = board("rect", 30.0, 0.0)
     edges = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH)
@@ -404,7 +407,7 @@ def test_the_grasp_goes_only_as_deep_as_the_chosen_member() -> None:
     """The straight-in ends ``insertion_depth_m`` of the chosen member past the edge (the
     shallower pinch of a member blocked at full depth), not the config's."""
     cfg = ControllerConfig(offer_settle_s=0.0)
-    depth = cfg.grasp_set_min_insertion_depth_m
+    depth = SHALLOW
     m = HandoffMachine(cfg, AXES, np.eye(3))
     m.alternatives = _ShallowMember(depth)
     tcp, rot = np.array(cfg.ready_position_m), np.eye(3)
@@ -432,7 +435,7 @@ def test_a_depth_cap_is_how_deep_the_member_goes(controller) -> None:
     member = GraspMember(0.0, 0.0, 1)
     frame = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH).frame(member)
     assert frame is not None
-    cap = CFG.grasp_set_min_insertion_depth_m
+    cap = SHALLOW
     c = controller
     c.reset(c.ready_q)
     search = c.grasp_set.search
