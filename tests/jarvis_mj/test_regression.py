@@ -10,7 +10,8 @@ Thresholds. Issue 5's goals are nominal >= 95%; tilted, boards, drift, noisy_ske
 noisy_depth, withdraw >= 90%; withhold and no_release 100% correct behaviour; issues 15-18 add
 cameras, drift_approach, steep and people >= 95%, low_offer >= 90%. Measured (README, "Measured
 figures", plus this batch; "measured" below), steep (95%, 114 of 120 over seeds 1000-1039,
-5000-5039 and 7000-7039) meets its goal only at its measured rate, and a 0.95 threshold over
+5000-5039 and 7000-7039, with the shallow pinch of ``grasp_set_min_insertion_depth_m`` on, now
+off by default) meets its goal only at its measured rate, and a 0.95 threshold over
 40 would fail a system at 0.95 by chance one time in three: it is guarded at a threshold the
 current code clears with room (:data:`GOALS` keeps the goals; the README's known limits say which are
 unmet).
