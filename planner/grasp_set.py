@@ -478,7 +478,8 @@ class MemberScore:
             ``near_person`` or ``blocked``.
         insertion_depth_m: how far past the edge the TCP goes for this member [m]: the
             config's ``insertion_depth_m``, or ``grasp_set_min_insertion_depth_m`` where the
-            full depth is blocked by the hand and the shallower one is not.
+            full depth is blocked by the hand and the shallower one is not, or where the
+            member's depth cap (:meth:`BoardEdges.depth_cap`) says so.
     """
 
     member: GraspMember
