@@ -210,10 +210,21 @@ class ControllerConfig:
             2F-85's outer pad box, 18.8 mm along the approach, reaching 4.4 mm beyond the
             pinch site) lies 16 of its 19 mm on the board (at 20 mm all of it, and 6 mm of the
             inner pad). A small board held near its edge left every member blocked by a
-            few millimetres (``steep`` seeds 1027 and 5013 waited all episode). At or above
-            ``insertion_depth_m``: no such fallback, the default: at 12 mm the pinch beside
-            the hand closed a pad on the person's finger (``withdraw`` seed 1014, re-offered
-            after a withdrawal), which the hand sphere's clearance does not see.
+            few millimetres (``steep`` seeds 1027 and 5013 waited all episode). The shallow
+            pinch must also keep ``contact_min_distance_m`` from the perceived hand with the
+            gripper closed (:meth:`planner.grasp_set.GraspSetSearch.score`): beside the hand
+            the closing pads reach where the person's fingers lie under the board, unseen
+            (without that check a pad closed on a finger in ``withdraw`` seed 1014; with it
+            for every member, not only the shallow ones, 8 more ``steep`` seeds of 120 waited
+            blocked: the 6 cm hand sphere is larger than the hand). At or above
+            ``insertion_depth_m``: no such fallback.
+        grasp_set_wrist_branch: a member whose pre-grasp the scoring IK cannot reach from the
+            current arm angles is scored again from the UR5e's other wrist branch
+            (:func:`planner.grasp_set.wrist_flipped`); if it is in reach there the controller
+            first moves the arm onto that branch in joint space (mink, posture task only,
+            with the collision limits), then approaches. A high edge approached from above
+            left every member out of reach from the ready pose (``steep`` seeds 5029, 5030,
+            7039 waited all episode).
     """
 
     solver: str = "daqp"
@@ -283,7 +294,8 @@ class ControllerConfig:
     grasp_set_max_evaluations: int = 8
     grasp_set_edge_window_s: float = 0.5
     grasp_set_max_evaluations_blocked: int = 24
-    grasp_set_min_insertion_depth_m: float = 0.02
+    grasp_set_min_insertion_depth_m: float = 0.012
+    grasp_set_wrist_branch: bool = True
 
     def __post_init__(self) -> None:
         available = tuple(qpsolvers.available_solvers)
@@ -292,7 +304,13 @@ class ControllerConfig:
         check_ranges(self, _RANGES, PlannerError)
         for name in ("hold_position_m", "ready_position_m"):
             object.__setattr__(self, name, check_vector(name, getattr(self, name), 3, PlannerError))
-        for name in ("use_hand_sphere", "open_loop", "grasp_set", "grasp_set_flip"):
+        for name in (
+            "use_hand_sphere",
+            "open_loop",
+            "grasp_set",
+            "grasp_set_flip",
+            "grasp_set_wrist_branch",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise PlannerError(f"{name} must be a bool; got {getattr(self, name)!r}")
         if self.near_human_tcp_speed_m_s > self.max_tcp_speed_m_s:

@@ -20,7 +20,7 @@ from perception import GraspFrame, PerceptionResult
 from planner.config import ControllerConfig
 from planner.errors import PlannerError
 from planner.grasp_pose import gripper_axes, tcp_rotation
-from planner.grasp_set import GraspChooser, GraspSetSearch
+from planner.grasp_set import GraspChooser, GraspMember, GraspSetSearch
 from planner.handoff import CONTACT_PHASES, GRIPPER_CLOSED_PHASES, Cycle, HandoffMachine
 from planner.ik import LINEARISATION_MARGIN_M, ArmIK
 from planner.names import RobotNames
@@ -44,6 +44,10 @@ READY_IK_SPEED_M_S = 2.0
 READY_IK_ANGULAR_SPEED_RAD_S = 4.0
 READY_IK_TOLERANCE_M = 1e-4
 READY_IK_TOLERANCE_RAD = 1e-3
+# A joint-space move onto the other wrist branch ends within this of its goal (every joint),
+# and counts as progressing while its largest joint error shrinks by this much [rad].
+BRANCH_REACHED_RAD = 0.05
+BRANCH_PROGRESS_RAD = 0.02
 
 
 class HandoffController:
@@ -128,6 +132,7 @@ class HandoffController:
                 ik.arm_range,
                 self.robot_geoms,
                 self.obstacles,
+                ik.closed_gripper_qpos(),
             )
             self.grasp_set = GraspChooser(cfg, search)
             self.machine.alternatives = _Alternatives(self)
@@ -180,6 +185,8 @@ class HandoffController:
         self.machine.reset()
         self._offer_shift: np.ndarray | None = None
         self._member_in_use = False  # this cycle's offer is a member of the grasp set
+        self._branch: _BranchMove | None = None  # the joint-space move onto the other branch
+        self._branch_tried: set[GraspMember] = set()  # members moved for in this approach
         if self.grasp_set is not None:
             self.grasp_set.reset()
         self.obstacles.park_forearm(self._data)
@@ -241,16 +248,23 @@ class HandoffController:
         self.ik.obstacle_limit.minimum_distance_from_collisions = LINEARISATION_MARGIN_M + (
             cfg.contact_min_distance_m if phase in CONTACT_PHASES else cfg.collision_min_distance_m
         )
-        q_new, _ = self.ik.step(
-            self._q_cmd,
-            machine.goal_p,
-            machine.goal_r,
-            # Speed-and-separation monitoring caps motion near the person; backing off only
-            # adds separation, so it runs at the full speed.
-            cfg.max_tcp_speed_m_s if phase is Phase.BACK_OFF else tcp_speed_cap(clearance, cfg),
-            cfg.max_tcp_angular_speed_rad_s,
-            cfg.dt_s,
-        )
+        # Speed-and-separation monitoring caps motion near the person; backing off only adds
+        # separation, so it runs at the full speed.
+        speed = cfg.max_tcp_speed_m_s if phase is Phase.BACK_OFF else tcp_speed_cap(clearance, cfg)
+        q_branch = self._branch_goal(phase, t)
+        if q_branch is not None:
+            q_new, _ = self.ik.joint_step(
+                self._q_cmd, q_branch, speed, cfg.max_tcp_angular_speed_rad_s, cfg.dt_s
+            )
+        else:
+            q_new, _ = self.ik.step(
+                self._q_cmd,
+                machine.goal_p,
+                machine.goal_r,
+                speed,
+                cfg.max_tcp_angular_speed_rad_s,
+                cfg.dt_s,
+            )
         self._q_cmd = q_new
         target = np.eye(4)
         target[:3, :3], target[:3, 3] = machine.goal_r, machine.goal_p
@@ -267,6 +281,44 @@ class HandoffController:
             clearance_m=float(clearance),
             wait=self._wait_cause(result, t) if phase is Phase.WAIT else "",
         )
+
+    def _branch_goal(self, phase: Phase, t: float) -> np.ndarray | None:
+        """Arm angles (6,) [rad] to move to in joint space this cycle, or None.
+
+        When the approach's member is in reach only from the other wrist branch
+        (:attr:`planner.grasp_set.MemberScore.branch`), the arm first moves to the angles
+        the scoring IK found at its pre-grasp: a differential IK cannot cross the wrist
+        singularity on its own. Once per member and approach; the move ends within
+        ``BRANCH_REACHED_RAD`` of those angles, or when it stops making progress for
+        ``unreachable_timeout_s`` (then the approach's own stall check takes over).
+        """
+        chooser = self.grasp_set
+        if chooser is None or phase is not Phase.APPROACH or not self._member_in_use:
+            self._branch, self._branch_tried = None, set()
+            return None
+        mv = self._branch
+        if mv is None or mv.member != chooser.member:
+            self._branch = None
+            score = chooser.chosen_score
+            if (
+                score is None
+                or not score.branch
+                or score.q_pre is None
+                or score.member in self._branch_tried
+            ):
+                return None
+            self._branch_tried.add(score.member)
+            mv = self._branch = _BranchMove(score.member, score.q_pre.copy(), math.inf, t)
+        err = float(np.max(np.abs(self._q_cmd - mv.q_goal)))
+        if err < BRANCH_REACHED_RAD:
+            self._branch = None
+            return None
+        if err < mv.best_err - BRANCH_PROGRESS_RAD:
+            mv.best_err, mv.best_t = err, t
+        elif t - mv.best_t > self.config.unreachable_timeout_s:
+            self._branch = None  # stuck (the person in the way): the approach decides
+            return None
+        return mv.q_goal
 
     def _wait_cause(self, result: PerceptionResult | None, t: float) -> str:
         """Why the robot stays in WAIT this cycle (:attr:`planner.types.Command.wait`)."""
@@ -371,6 +423,16 @@ class HandoffController:
             obs.park_hand(data)
 
 
+@dataclasses.dataclass
+class _BranchMove:
+    """A joint-space move onto the other wrist branch (:meth:`HandoffController._branch_goal`)."""
+
+    member: GraspMember
+    q_goal: np.ndarray  # (6,) [rad]
+    best_err: float  # the smallest max |q - q_goal| so far [rad]
+    best_t: float  # when it was reached [s]
+
+
 class _Alternatives:
     """The controller's grasp set as the state machine's :class:`GraspAlternatives`."""
 
@@ -389,6 +451,9 @@ class _Alternatives:
         if chooser is None:
             return self.controller.config.insertion_depth_m
         return chooser.insertion_depth_m
+
+    def repositioning(self) -> bool:
+        return self.controller._branch is not None
 
     def switch(self, k: Cycle) -> GraspFrame | None:
         c = self.controller

@@ -52,6 +52,8 @@ __all__ = [
     "GraspSetSearch",
     "MemberScore",
     "members_of",
+    "nearest_turns",
+    "wrist_flipped",
 ]
 
 # A member's edge is found from the board points within the pad width of its lateral
@@ -110,6 +112,9 @@ CLEARANCE_REF_M = 0.10
 # straight-in toward it would stall. Its cost starts at BLOCKED_COST.
 BLOCKED_MARGIN_M = 0.005
 BLOCKED_COST = 10.0
+# A member in reach only from the other wrist branch (MemberScore.branch): its cost starts here,
+# after every member in reach from the current arm angles, before the blocked ones.
+BRANCH_COST = 5.0
 W_RESIDUAL = 100.0  # per metre of residual
 W_MARGIN = 1.0
 W_MANIPULABILITY = 1.0
@@ -480,6 +485,12 @@ class MemberScore:
             config's ``insertion_depth_m``, or ``grasp_set_min_insertion_depth_m`` where the
             full depth is blocked by the hand and the shallower one is not, or where the
             member's depth cap (:meth:`BoardEdges.depth_cap`) says so.
+        q_pre: (6,) the IK's arm angles at the pre-grasp [rad] (None when not scored).
+        branch: the pre-grasp is out of reach from the current arm angles but in reach on
+            the UR5e's other wrist branch (:func:`wrist_flipped`): the controller first moves
+            the arm there in joint space (to ``q_pre``), then approaches as usual. Such a
+            member's cost starts at ``BRANCH_COST``: it is taken only when no member is in
+            from where the arm is.
     """
 
     member: GraspMember
@@ -493,6 +504,8 @@ class MemberScore:
     q: np.ndarray
     excluded: str = ""
     insertion_depth_m: float = math.nan
+    q_pre: np.ndarray | None = None
+    branch: bool = False
 
 
 class GraspSetSearch:
@@ -509,8 +522,10 @@ class GraspSetSearch:
         arm_range: np.ndarray,
         robot_geoms: np.ndarray,
         obstacles: ObstacleSet,
+        closed_gripper: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.model, self.config, self.axes = model, config, axes
+        self.closed_gripper = closed_gripper
         self.site_id = site_id
         # Perception's hand sphere of the offer being scored (set by GraspChooser.offer):
         # no member pinches inside it (the "board" there may be the person's fingers).
@@ -561,6 +576,21 @@ class GraspSetSearch:
         mujoco.mj_kinematics(self.model, d)
         return self.obstacles.clearance(d, self.robot_geoms, CLEARANCE_REF_M + 0.05)
 
+    def _closed_clearance(self, q: np.ndarray) -> float:
+        """Robot to the perceived forearm/hand at arm angles ``q`` with the gripper closed [m]
+        (inf without ``closed_gripper``); the scratch state is left at ``q``, gripper as it
+        was."""
+        if self.closed_gripper is None:
+            return math.inf
+        adr, closed = self.closed_gripper
+        d = self.data
+        was = d.qpos[adr].copy()
+        d.qpos[adr] = closed
+        clear = self._clearance(q)
+        d.qpos[adr] = was
+        mujoco.mj_kinematics(self.model, d)
+        return clear
+
     def score(
         self,
         member: GraspMember,
@@ -588,7 +618,17 @@ class GraspSetSearch:
         )
         pose = grasp_tcp_pose(frame.position, frame.rotation, depth, self.axes)
         pre = pregrasp_position(frame.position, frame.rotation, cfg.standoff_m)
-        q_pre, res_pre = self._ik(np.asarray(q_now, float), pre, pose[:3, :3], IK_PRE_ITERATIONS)
+        q_start = np.asarray(q_now, dtype=float)
+        q_pre, res_pre = self._ik(q_start, pre, pose[:3, :3], IK_PRE_ITERATIONS)
+        branch = False
+        if res_pre > cfg.grasp_set_reach_tolerance_m and cfg.grasp_set_wrist_branch:
+            # Out of reach on this branch of the arm (a high edge approached from above leaves
+            # the elbow straight): the same short IK from the other wrist branch.
+            q_b, res_b = self._ik(
+                wrist_flipped(q_start, self.lo, self.hi), pre, pose[:3, :3], IK_PRE_ITERATIONS
+            )
+            if res_b <= cfg.grasp_set_reach_tolerance_m:
+                q_pre, res_pre, branch = nearest_turns(q_b, q_start, self.lo, self.hi), res_b, True
         clear_pre = self._clearance(q_pre)
         q, res = self._ik(q_pre, pose[:3, 3], pose[:3, :3], IK_GRASP_ITERATIONS)
         clear = self._clearance(q)
@@ -596,11 +636,13 @@ class GraspSetSearch:
         shallow = cfg.grasp_set_min_insertion_depth_m
         if clear < limit and shallow < depth:
             # The open fingers would straddle the board too near the hand: a shallower
-            # pinch of the same edge, if it clears the hand, is in (see the config).
+            # pinch of the same edge is in if it clears the hand with the pads open, and
+            # closed (beside the hand the person's fingers under the board, unseen, lie
+            # where the closing pads go: withdraw seed 1014; see the config).
             pose_s = grasp_tcp_pose(frame.position, frame.rotation, shallow, self.axes)
             q_s, res_s = self._ik(q_pre, pose_s[:3, 3], pose_s[:3, :3], IK_GRASP_ITERATIONS)
             clear_s = self._clearance(q_s)
-            if clear_s >= limit:
+            if clear_s >= limit and self._closed_clearance(q_s) >= cfg.contact_min_distance_m:
                 q, res, clear, depth = q_s, res_s, clear_s, shallow
             else:  # the scratch state back at the full-depth grasp
                 d.qpos[self.arm_qpos] = q
@@ -630,13 +672,26 @@ class GraspSetSearch:
                 + W_MANIPULABILITY * max(0.0, MANIPULABILITY_REF - manip) / MANIPULABILITY_REF
                 + W_CLEARANCE * max(0.0, CLEARANCE_REF_M - clear_pre) / CLEARANCE_REF_M
                 + W_CLEARANCE * max(0.0, cfg.contact_min_distance_m - clear) / CLEARANCE_REF_M
-                + W_MOTION * float(np.linalg.norm(q_pre - q_now))
+                + W_MOTION * float(np.linalg.norm(q_pre - q_start))
                 + W_ANGLE * abs(member.angle_rad)
                 + W_OFFSET * abs(member.offset)
                 + W_SHALLOW * (cfg.insertion_depth_m - depth) / cfg.insertion_depth_m
+                + (BRANCH_COST if branch else 0.0)
             )
         return MemberScore(
-            member, frame, cost, residual, margin, manip, clear_pre, clear, q, excluded, depth
+            member,
+            frame,
+            cost,
+            residual,
+            margin,
+            manip,
+            clear_pre,
+            clear,
+            q,
+            excluded,
+            depth,
+            q_pre,
+            branch,
         )
 
 
@@ -696,6 +751,13 @@ class GraspChooser:
     def member(self) -> GraspMember | None:
         """The chosen member (None before any)."""
         return self._choice.member
+
+    @property
+    def chosen_score(self) -> MemberScore | None:
+        """The last scoring of the chosen member (None before any, or when it was not
+        scored)."""
+        ch = self._choice
+        return next((s for s in ch.ranking if s.member == ch.member), None)
 
     @property
     def insertion_depth_m(self) -> float:
@@ -928,6 +990,36 @@ class GraspChooser:
             ch.member = None
             return None
         return self.edges.frame(ch.member)
+
+
+def wrist_flipped(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(6,) arm angles [rad] on the UR5e's other wrist branch from ``q`` (6,): wrist 1 and
+    wrist 3 turned half a turn, wrist 2 mirrored (q4 + π, -q5, q6 + π, each half turn taken
+    in whichever sense stays inside the joint range ``lo`` … ``hi`` (6,)). The TCP does not
+    keep its pose (the UR's wrist offsets move it by up to ~0.2 m): this is a seed for the
+    IK, on the other side of the wrist singularity (q5 = 0) that a differential IK cannot
+    cross."""
+    out = np.array(q, dtype=float)
+    out[4] = -out[4]
+    for j in (3, 5):
+        up = out[j] + math.pi
+        out[j] = up if up <= hi[j] else out[j] - math.pi
+    return np.clip(out, lo, hi)
+
+
+def nearest_turns(q: np.ndarray, ref: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``q`` (6,) [rad] with each joint moved by whole turns (2π, the same pose) to the angle
+    nearest ``ref`` (6,) that stays inside ``lo`` … ``hi`` (6,): the UR5e's joints turn ±2π,
+    and a move to the other wrist branch need not turn a wrist more than half a turn extra."""
+    out = np.array(q, dtype=float)
+    for j in range(out.shape[0]):
+        best = out[j]
+        for k in (-2, -1, 1, 2):
+            c = out[j] + 2.0 * math.pi * k
+            if lo[j] <= c <= hi[j] and abs(c - ref[j]) < abs(best - ref[j]):
+                best = c
+        out[j] = best
+    return out
 
 
 def _dist(a: np.ndarray, b: np.ndarray) -> float:

@@ -86,6 +86,11 @@ class GraspAlternatives(Protocol):
         """How far past the edge the TCP goes for the chosen member [m]."""
         ...
 
+    def repositioning(self) -> bool:
+        """The arm is moving in joint space onto the other wrist branch before it approaches
+        the chosen member (its TCP error need not shrink meanwhile: no stall is counted)."""
+        ...
+
 
 @dataclass
 class _Seen:
@@ -341,7 +346,11 @@ class HandoffMachine:
         return pos <= cfg.pregrasp_tolerance_m and ang <= math.radians(cfg.pregrasp_tolerance_deg)
 
     def stalled(self, k: Cycle) -> bool:
-        """No progress toward the goal for ``unreachable_timeout_s`` (updates the best error)."""
+        """No progress toward the goal for ``unreachable_timeout_s`` (updates the best error);
+        never while the arm changes wrist branch (its own progress is the controller's)."""
+        if self.alternatives is not None and self.alternatives.repositioning():
+            self._best_err, self._best_t = math.inf, k.t
+            return False
         pos, ang = self._errors(k)
         err = pos + ERR_M_PER_RAD * ang
         if err < self._best_err - self.config.progress_epsilon_m:

@@ -35,6 +35,9 @@ LOOKAHEAD_STEPS = 2.0  # the FrameTask target lies this many capped steps ahead
 # The collision limit is a linearisation: sliding along an obstacle while turning eats into
 # the clearance by a millimetre or two, so the QP keeps this much more than configured [m].
 LINEARISATION_MARGIN_M = 0.005
+# PostureTask cost of a joint-space move (ArmIK.joint_step) [1/rad]: the only task, so only its
+# size against the solver's damping matters.
+JOINT_MOVE_COST = 1.0
 
 
 class DynamicCollisionLimit(mink.CollisionAvoidanceLimit):
@@ -206,6 +209,11 @@ class ArmIK:
         w = 0.0 if span <= 0.0 else (d - table[i0]) / span
         self._q[self.grip_qpos] = (1.0 - w) * self._table_rows[i0] + w * self._table_rows[i]
 
+    def closed_gripper_qpos(self) -> tuple[np.ndarray, np.ndarray]:
+        """(qpos addresses (k,), joint angles (k,) [rad]) of the gripper closed on nothing
+        (the pads meet: on a 1.6 mm board to within a millimetre), from the linkage table."""
+        return self.grip_qpos.copy(), self._table_rows[-1].copy()
+
     def set_posture(self, q_arm: np.ndarray) -> None:
         """PostureTask target (6,) [rad] for the arm (gripper joints at their current value)."""
         q = self._q.copy()
@@ -269,6 +277,44 @@ class ArmIK:
             )
         except mink.NoSolutionFound:
             return np.array(q_arm, dtype=float), False
+        dq = v[self.arm_dof] * dt_s
+        return self._capped(q_arm, dq, p, rot, speed_m_s * dt_s, angular_speed_rad_s * dt_s), True
+
+    def joint_step(
+        self,
+        q_arm: np.ndarray,
+        q_goal: np.ndarray,
+        speed_m_s: float,
+        angular_speed_rad_s: float,
+        dt_s: float,
+    ) -> tuple[np.ndarray, bool]:
+        """One IK step from ``q_arm`` (6,) toward arm angles ``q_goal`` (6,) [rad], in joint
+        space: a PostureTask toward ``q_goal`` is the only task (the TCP goes where the joints
+        take it), under the same limits as :meth:`step` (joint range and speed, collisions
+        with the perceived person and the bench) and the same TCP speed caps. Call
+        :meth:`update` with ``q_arm`` first. The posture target and cost are restored
+        afterwards. Returns (new arm angles (6,) [rad], solved)."""
+        p, rot = self.tcp_pose()
+        rot = rot.copy()
+        task = self.posture_task
+        target, cost = task.target_q, task.cost.copy()
+        self.set_posture(q_goal)
+        task.set_cost(JOINT_MOVE_COST)
+        try:
+            v = mink.solve_ik(
+                self.configuration,
+                [task],
+                dt_s,
+                self.config.solver,
+                damping=self.config.solver_damping,
+                limits=self.limits,
+                constraints=[self.freeze],
+            )
+        except mink.NoSolutionFound:
+            return np.array(q_arm, dtype=float), False
+        finally:
+            task.set_target(target)
+            task.set_cost(cost)
         dq = v[self.arm_dof] * dt_s
         return self._capped(q_arm, dq, p, rot, speed_m_s * dt_s, angular_speed_rad_s * dt_s), True
 

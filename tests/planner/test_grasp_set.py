@@ -5,6 +5,7 @@ person's side."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import mujoco
@@ -25,7 +26,7 @@ CFG = ControllerConfig()
 PAD_W = CFG.grasp_set_pad_half_width_m
 DEPTH = CFG.insertion_depth_m
 SPACING_M = 0.003
-SHALLOW = 0.012  # grasp_set_min_insertion_depth_m where the fallback is on (off by default)
+SHALLOW = CFG.grasp_set_min_insertion_depth_m  # the shallow pinch beside the hand
 
 
 def _inside(shape: str, a: np.ndarray, b: np.ndarray, half_l: float, half_w: float) -> np.ndarray:
@@ -216,6 +217,9 @@ class _TwoOthers:
     def insertion_depth_m(self) -> float:
         return ControllerConfig().insertion_depth_m
 
+    def repositioning(self) -> bool:
+        return False
+
     def switch(self, k):
         self.left -= 1
         self.switched_at.append(k.t)
@@ -355,9 +359,10 @@ def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller
     within the contact limit of it, the same pinch only ``grasp_set_min_insertion_depth_m``
     past the edge is in (and clears the hand); without the fallback it is blocked; a hand
     farther away gets the full depth."""
-    assert CFG.grasp_set_min_insertion_depth_m == DEPTH  # off by default
-    full_only = controller
-    controller = make_controller(ControllerConfig(grasp_set_min_insertion_depth_m=SHALLOW))
+    assert SHALLOW < DEPTH  # on by default
+    full_only = make_controller(
+        ControllerConfig(offer_settle_s=0.0, grasp_set_min_insertion_depth_m=DEPTH)
+    )
     shallow = SHALLOW
     limit = CFG.contact_min_distance_m + 0.005
     grasp, pts, _ = board("rect", 30.0, 0.0)
@@ -367,8 +372,10 @@ def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller
     assert frame is not None
     inward = -frame.rotation[:, 2]  # from the edge toward the person's hand
     fallbacks = 0
-    for gap_mm in range(30, 60, 2):  # the hand sphere (3 cm) centre this far in from the edge
-        center = frame.position + 1e-3 * gap_mm * inward
+    # The hand sphere (3 cm) centre this far in from the edge and off the board's plane (a
+    # hand the closed pads would reach is out: the next test), beside an open finger.
+    for gap_mm, above_mm in itertools.product(range(30, 72, 2), (-40, -30, 30, 40)):
+        center = frame.position + 1e-3 * (gap_mm * inward + above_mm * frame.rotation[:, 0])
         s = _score_with_hand(controller, member, frame, center)
         ref = _score_with_hand(full_only, member, frame, center)
         assert ref.insertion_depth_m == DEPTH
@@ -390,6 +397,43 @@ def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller
         site = full_only.grasp_set.search.site_id
         assert np.linalg.norm(d.site_xpos[site] - pose[:3, 3]) < 2e-3
     assert fallbacks >= 2  # hands at a few distances are cleared only by the shallow pinch
+
+
+def test_a_shallow_pinch_whose_closing_pads_reach_the_hand_is_out(controller) -> None:
+    """Beside the hand the person's fingers lie under the board, where the camera does not
+    see them but the closing pads go: a shallow pinch is in only if the gripper, closed there,
+    keeps ``contact_min_distance_m`` from the perceived hand (the open fingers straddle the
+    board ~4 cm off it and clear a hand the closed pads reach)."""
+    search = controller.grasp_set.search
+    assert search.closed_gripper is not None
+    grasp, pts, _ = board("rect", 30.0, 0.0)
+    edges = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH)
+    member = GraspMember(0.0, 0.0, 1)
+    frame = edges.frame(member)
+    assert frame is not None
+    inward, normal = -frame.rotation[:, 2], frame.rotation[:, 0]
+    caught = 0
+    for gap_mm in range(30, 70, 2):
+        for below_mm in (0, 10, 20):  # the hand's centre this far under the board's plane
+            center = frame.position + 1e-3 * (gap_mm * inward - below_mm * normal)
+            s = _score_with_hand(controller, member, frame, center)
+            closed_gripper = search.closed_gripper
+            search.closed_gripper = None  # the open fingers' clearance alone
+            try:
+                open_only = _score_with_hand(controller, member, frame, center)
+            finally:
+                search.closed_gripper = closed_gripper
+            if s.insertion_depth_m == SHALLOW and not s.excluded:
+                controller.obstacles.set_hand(controller._data, center, 0.03)
+                try:
+                    closed = search._closed_clearance(s.q)
+                finally:
+                    controller.obstacles.park_hand(controller._data)
+                assert closed >= CFG.contact_min_distance_m
+            if open_only.insertion_depth_m == SHALLOW and s.insertion_depth_m != SHALLOW:
+                assert s.excluded == "blocked"
+                caught += 1
+    assert caught >= 1  # some hands only the closed pads reach
 
 
 class _ShallowMember(_TwoOthers):
