@@ -45,6 +45,13 @@ EDGE_PERCENTILE = 5.0
 # The window of the board's speed [s]: a slope's noise falls as its window^1.5, and a reach
 # (0.5-1.2 m/s peaks) still shows within it; 0.3 s let heavy depth noise read as 0.25 m/s.
 MOTION_WINDOW_S = 0.5
+# A latched target is kept on the perceived plane only when that plane can be the latched
+# board: within this of where the hand's motion puts the target [m] and turned less than this
+# from the latched board normal [deg]. Near the gripper the segmentation can return another
+# surface (in steep seed 7026, 11 cm off the board, as not_a_board and at times as ok), and
+# projecting onto it dragged the grasp 9 cm along the board until the straight-in stalled.
+PLANE_GATE_M = 0.02
+PLANE_GATE_DEG = 25.0
 
 
 @dataclass(frozen=True)
@@ -224,16 +231,20 @@ class HandoffMachine:
 
     def _follow_hand(self, result: PerceptionResult) -> None:
         """A latched target follows the tracked hand (the board is rigid in it) and stays on
-        the board's visible plane; the perceived grasp point is not used, for the gripper hides
-        the edge it would be found on."""
+        the board's visible plane (when the perceived plane can be that board:
+        ``PLANE_GATE_M``, ``PLANE_GATE_DEG``); the perceived grasp point is not used, for the
+        gripper hides the edge it would be found on."""
         latch, seen, target = self.latch, self.seen, self.target
         if latch.hand is None or latch.target is None or seen.hand is None:
             return
         p = latch.target + (seen.hand - latch.hand)
         plane = result.plane
-        if plane is not None:
+        if plane is not None and target.rotation is not None:
             n = np.asarray(plane.normal, dtype=float)
-            p = p - (float(n @ p) + float(plane.offset)) * n
+            off = float(n @ p) + float(plane.offset)
+            same = abs(float(n @ target.rotation[:, 0])) >= math.cos(math.radians(PLANE_GATE_DEG))
+            if same and abs(off) <= PLANE_GATE_M:
+                p = p - off * n
         cfg = self.config
         tau = cfg.target_filter_tau_s
         alpha = 1.0 if tau == 0.0 else 1.0 - math.exp(-cfg.dt_s / tau)

@@ -9,6 +9,8 @@ follows it on the board's plane.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -142,3 +144,35 @@ def test_the_followed_target_stays_on_the_perceived_plane() -> None:
     m, t = latched_machine()
     run(m, t, board(hand_shift=np.array([0.0, 0.0, 0.008])), n=60)
     assert abs(m.target.position[2] - NOMINAL_GRASP[2]) < 1e-6
+
+
+@pytest.mark.parametrize(
+    ("normal", "offset_m"),
+    [
+        # another surface 11 cm off the board, as in steep seed 7026 (the gripper's side)
+        (np.array([0.0, 0.0, 1.0]), 0.11),
+        # a plane through the target but turned 60 degrees from the board
+        (np.array([np.sin(np.radians(60.0)), 0.0, np.cos(np.radians(60.0))]), 0.0),
+    ],
+)
+def test_a_plane_that_cannot_be_the_latched_board_does_not_move_the_target(
+    normal: np.ndarray, offset_m: float
+) -> None:
+    """Near the gripper the segmentation can return another surface; the latched target
+    follows the hand and ignores it (projected onto it, it was dragged along the board)."""
+    m, t = latched_machine()
+    latched = m.target.position.copy()
+    other = board()
+    p = latched + offset_m * np.array([0.0, 0.0, 1.0])
+    other = dataclasses.replace(other, plane=Plane(normal, -float(normal @ p), 100))
+    run(m, t, other, n=60)
+    assert m.phase is Phase.GRASP
+    assert np.linalg.norm(m.target.position - latched) < 1e-6
+    # A plane that can be the board (a few millimetres off, a few degrees turned) still holds it.
+    m, t = latched_machine()
+    near = dataclasses.replace(
+        board(), plane=Plane(np.array([0.0, 0.0, 1.0]), -float(latched[2] + 0.005), 100)
+    )
+    run(m, t, near, n=100)
+    assert m.phase is Phase.GRASP
+    assert abs(m.target.position[2] - (latched[2] + 0.005)) < 1e-4
