@@ -46,11 +46,12 @@ EDGE_PERCENTILE = 5.0
 # (0.5-1.2 m/s peaks) still shows within it; 0.3 s let heavy depth noise read as 0.25 m/s.
 MOTION_WINDOW_S = 0.5
 # A latched target is kept on the perceived plane only when that plane can be the latched
-# board: within this of where the hand's motion puts the target [m] and turned less than this
-# from the latched board normal [deg]. Near the gripper the segmentation can return another
-# surface (in steep seed 7026, 11 cm off the board, as not_a_board and at times as ok), and
-# projecting onto it dragged the grasp 9 cm along the board until the straight-in stalled.
-PLANE_GATE_M = 0.02
+# board: its normal turned less than this from the latched board normal [deg]. Near the
+# gripper the segmentation can return another surface (in steep seed 7026 one 11 cm off the
+# board and turned 80-90 degrees, as not_a_board and at times as ok), and projecting onto it
+# dragged the grasp 9 cm along the board until the straight-in stalled. The plane's offset is
+# no test: the target the hand's motion carries can be centimetres off the board (4 cm in
+# steep seed 1015, tracker lag), which the projection corrects.
 PLANE_GATE_DEG = 25.0
 
 
@@ -232,7 +233,7 @@ class HandoffMachine:
     def _follow_hand(self, result: PerceptionResult) -> None:
         """A latched target follows the tracked hand (the board is rigid in it) and stays on
         the board's visible plane (when the perceived plane can be that board:
-        ``PLANE_GATE_M``, ``PLANE_GATE_DEG``); the perceived grasp point is not used, for the
+        ``PLANE_GATE_DEG``); the perceived grasp point is not used, for the
         gripper hides the edge it would be found on."""
         latch, seen, target = self.latch, self.seen, self.target
         if latch.hand is None or latch.target is None or seen.hand is None:
@@ -241,10 +242,8 @@ class HandoffMachine:
         plane = result.plane
         if plane is not None and target.rotation is not None:
             n = np.asarray(plane.normal, dtype=float)
-            off = float(n @ p) + float(plane.offset)
-            same = abs(float(n @ target.rotation[:, 0])) >= math.cos(math.radians(PLANE_GATE_DEG))
-            if same and abs(off) <= PLANE_GATE_M:
-                p = p - off * n
+            if abs(float(n @ target.rotation[:, 0])) >= math.cos(math.radians(PLANE_GATE_DEG)):
+                p = p - (float(n @ p) + float(plane.offset)) * n
         cfg = self.config
         tau = cfg.target_filter_tau_s
         alpha = 1.0 if tau == 0.0 else 1.0 - math.exp(-cfg.dt_s / tau)

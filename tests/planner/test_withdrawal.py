@@ -149,10 +149,10 @@ def test_the_followed_target_stays_on_the_perceived_plane() -> None:
 @pytest.mark.parametrize(
     ("normal", "offset_m"),
     [
-        # another surface 11 cm off the board, as in steep seed 7026 (the gripper's side)
-        (np.array([0.0, 0.0, 1.0]), 0.11),
-        # a plane through the target but turned 60 degrees from the board
-        (np.array([np.sin(np.radians(60.0)), 0.0, np.cos(np.radians(60.0))]), 0.0),
+        # another surface 11 cm off the board and turned 80 degrees, as in steep seed 7026
+        (np.array([np.sin(np.radians(80.0)), 0.0, np.cos(np.radians(80.0))]), 0.11),
+        # a plane through the target but turned 30 degrees from the board
+        (np.array([np.sin(np.radians(30.0)), 0.0, np.cos(np.radians(30.0))]), 0.0),
     ],
 )
 def test_a_plane_that_cannot_be_the_latched_board_does_not_move_the_target(
@@ -168,11 +168,11 @@ def test_a_plane_that_cannot_be_the_latched_board_does_not_move_the_target(
     run(m, t, other, n=60)
     assert m.phase is Phase.GRASP
     assert np.linalg.norm(m.target.position - latched) < 1e-6
-    # A plane that can be the board (a few millimetres off, a few degrees turned) still holds it.
+    # A plane that can be the board, even centimetres off the target, still holds it.
     m, t = latched_machine()
     near = dataclasses.replace(
-        board(), plane=Plane(np.array([0.0, 0.0, 1.0]), -float(latched[2] + 0.005), 100)
+        board(), plane=Plane(np.array([0.0, 0.0, 1.0]), -float(latched[2] + 0.04), 100)
     )
     run(m, t, near, n=100)
     assert m.phase is Phase.GRASP
-    assert abs(m.target.position[2] - (latched[2] + 0.005)) < 1e-4
+    assert abs(m.target.position[2] - (latched[2] + 0.04)) < 1e-4
