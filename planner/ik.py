@@ -313,7 +313,8 @@ class ArmIK:
         except mink.NoSolutionFound:
             return np.array(q_arm, dtype=float), False
         finally:
-            task.set_target(target)
+            if target is not None:
+                task.set_target(target)
             task.set_cost(cost)
         dq = v[self.arm_dof] * dt_s
         return self._capped(q_arm, dq, p, rot, speed_m_s * dt_s, angular_speed_rad_s * dt_s), True
