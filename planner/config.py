@@ -224,7 +224,11 @@ class ControllerConfig:
             first moves the arm onto that branch in joint space (mink, posture task only,
             with the collision limits), then approaches. A high edge approached from above
             left every member out of reach from the ready pose (``steep`` seeds 5029, 5030,
-            7039 waited all episode).
+            7039 waited all episode; with it all three succeed). Off by default: a member on
+            the other branch makes an offer available while the board is still on its way in,
+            which moved the approach's timing in the regression batch, where ``drift`` seed
+            1007 then closed a pad on the thumb (a latent weakness of the drift, not of the
+            move; not yet fixed) and ``withdraw`` seed 1012 on a finger.
     """
 
     solver: str = "daqp"
@@ -295,7 +299,7 @@ class ControllerConfig:
     grasp_set_edge_window_s: float = 0.5
     grasp_set_max_evaluations_blocked: int = 24
     grasp_set_min_insertion_depth_m: float = 0.012
-    grasp_set_wrist_branch: bool = True
+    grasp_set_wrist_branch: bool = False
 
     def __post_init__(self) -> None:
         available = tuple(qpsolvers.available_solvers)

@@ -48,6 +48,9 @@ READY_IK_TOLERANCE_RAD = 1e-3
 # and counts as progressing while its largest joint error shrinks by this much [rad].
 BRANCH_REACHED_RAD = 0.05
 BRANCH_PROGRESS_RAD = 0.02
+# A member in reach only on the other wrist branch is taken up once the offer has had no better
+# one for this long [s] (a board still on its way in comes into reach from here).
+BRANCH_DWELL_S = 0.5
 
 
 class HandoffController:
@@ -187,6 +190,7 @@ class HandoffController:
         self._member_in_use = False  # this cycle's offer is a member of the grasp set
         self._branch: _BranchMove | None = None  # the joint-space move onto the other branch
         self._branch_tried: set[GraspMember] = set()  # members moved for in this approach
+        self._branch_since = math.inf  # since when the best member is a branch member [s]
         if self.grasp_set is not None:
             self.grasp_set.reset()
         self.obstacles.park_forearm(self._data)
@@ -386,6 +390,22 @@ class HandoffController:
             if chooser.member != before:
                 machine.target.reset()  # a new member: the filter starts on it
                 self._offer_shift = None
+
+            score = chooser.chosen_score
+            if score is None or not score.branch:
+                self._branch_since = math.inf
+            else:
+                self._branch_since = min(self._branch_since, t)
+            if (
+                machine.phase is not Phase.APPROACH
+                and math.isfinite(self._branch_since)
+                and t - self._branch_since < BRANCH_DWELL_S
+            ):
+                # The best member is in reach only on the other wrist branch: taken up only
+                # once it has stayed so for BRANCH_DWELL_S (a board on its way in is in
+                # reach from here a moment later; drift seed 1007 was approached early).
+                self._member_in_use = False
+                return dataclasses.replace(result, grasp=None)
             if machine.phase is not Phase.APPROACH and chooser.all_out:
                 # Every pinch of this offer is out (none reachable clear of the person):
                 # none is taken up; the set is scored again as the offer changes.

@@ -97,6 +97,13 @@ OBSTACLE_MIN_POINTS = 5
 # and the orientation weight in the residual [m/rad] (6 deg counts as 1 cm).
 IK_PRE_ITERATIONS = 12  # from the current pose to the pre-grasp
 IK_GRASP_ITERATIONS = 6  # from there, straight in to the grasp
+# A pre-grasp the short IK does not reach is run this many more iterations on the same branch
+# before the other wrist branch is tried (MemberScore.branch).
+IK_BRANCH_CHECK_ITERATIONS = 36
+# The UR5e's elbow joint (index 2) is straight at 0; the scoring IK keeps it at least this far
+# on the side it starts on [rad].
+ELBOW = 2
+ELBOW_STRAIGHT_MARGIN_RAD = 0.02
 IK_DAMPING = 0.03
 IK_MAX_STEP_RAD = 0.4
 IK_M_PER_RAD = 0.1
@@ -540,9 +547,19 @@ class GraspSetSearch:
     def _ik(
         self, q: np.ndarray, p: np.ndarray, r: np.ndarray, iterations: int
     ) -> tuple[np.ndarray, float]:
-        """DLS IK of the TCP to (p, r) from ``q``; (arm angles, residual [m])."""
+        """DLS IK of the TCP to (p, r) from ``q``; (arm angles, residual [m]). The elbow stays
+        on the side of straight (q3 = 0) it starts on: a differential IK cannot follow a
+        solution through the elbow singularity (noisy_skeleton seed 1008's scored grasp had
+        the elbow flipped, and the approach stalled 15 cm short)."""
         m, d = self.model, self.data
         q = q.copy()
+        lo, hi = self.lo, self.hi
+        if q[ELBOW] != 0.0:
+            lo, hi = lo.copy(), hi.copy()
+            if q[ELBOW] < 0.0:
+                hi[ELBOW] = min(hi[ELBOW], -ELBOW_STRAIGHT_MARGIN_RAD)
+            else:
+                lo[ELBOW] = max(lo[ELBOW], ELBOW_STRAIGHT_MARGIN_RAD)
         err = math.inf
         eye = IK_DAMPING**2 * np.eye(6)
         for it in range(iterations + 1):
@@ -567,7 +584,7 @@ class GraspSetSearch:
             big = float(np.max(np.abs(dq)))
             if big > IK_MAX_STEP_RAD:
                 dq *= IK_MAX_STEP_RAD / big
-            q = np.clip(q + dq, self.lo, self.hi)
+            q = np.clip(q + dq, lo, hi)
         return q, err
 
     def _clearance(self, q: np.ndarray) -> float:
@@ -623,12 +640,19 @@ class GraspSetSearch:
         branch = False
         if res_pre > cfg.grasp_set_reach_tolerance_m and cfg.grasp_set_wrist_branch:
             # Out of reach on this branch of the arm (a high edge approached from above leaves
-            # the elbow straight): the same short IK from the other wrist branch.
-            q_b, res_b = self._ik(
-                wrist_flipped(q_start, self.lo, self.hi), pre, pose[:3, :3], IK_PRE_ITERATIONS
-            )
-            if res_b <= cfg.grasp_set_reach_tolerance_m:
-                q_pre, res_pre, branch = nearest_turns(q_b, q_start, self.lo, self.hi), res_b, True
+            # the elbow straight)? The short IK also stops short of a pre-grasp that is merely
+            # far from the current pose (a board still on its way in, or held low): only if
+            # a longer run from here fails too, the same short IK from the other wrist branch.
+            q_l, res_l = self._ik(q_pre, pre, pose[:3, :3], IK_BRANCH_CHECK_ITERATIONS)
+            if res_l <= cfg.grasp_set_reach_tolerance_m:
+                q_pre, res_pre = q_l, res_l
+            else:
+                q_b, res_b = self._ik(
+                    wrist_flipped(q_start, self.lo, self.hi), pre, pose[:3, :3], IK_PRE_ITERATIONS
+                )
+                if res_b <= cfg.grasp_set_reach_tolerance_m:
+                    q_pre, res_pre = nearest_turns(q_b, q_start, self.lo, self.hi), res_b
+                    branch = True
         clear_pre = self._clearance(q_pre)
         q, res = self._ik(q_pre, pose[:3, 3], pose[:3, :3], IK_GRASP_ITERATIONS)
         clear = self._clearance(q)
@@ -832,7 +856,8 @@ class GraspChooser:
         extended = max(limit, cfg.grasp_set_max_evaluations_blocked) if limit > 0 else 0
         any_in = False
         for m in self.members:
-            # Up to ``limit``; beyond it only while every member scored so far is out.
+            # Up to ``limit``; beyond it only while every member scored so far is out (or in
+            # reach only on the other wrist branch).
             if len(scores) >= (limit if any_in else extended):
                 break
             if m.flip != 1:
@@ -851,7 +876,9 @@ class GraspChooser:
                     break
                 score = self.search.score(g, f, q, source, edges.depth_cap(g))
                 scores.append(score)
-                if not score.excluded:
+                # A member in reach only on the other wrist branch is a last resort: the
+                # search goes on (the twin flip, the next members) as while all were out.
+                if not score.excluded and not score.branch:
                     any_in = True
                     break
         scores.sort(key=lambda s: s.cost)
@@ -967,10 +994,16 @@ class GraspChooser:
         return bool(ranking) and all(s.excluded for s in ranking)
 
     def has_alternative(self) -> bool:
-        """Another member is known to be valid, reachable and clear of the person."""
+        """Another member is known to be valid, reachable from where the arm is (not only on
+        the other wrist branch: from a stalled approach the arm backs off and scores again
+        instead; noisy_skeleton seed 1008 went from one such member to the next until the
+        episode ended) and clear of the person."""
         ch = self._choice
         return any(
-            not s.excluded and s.member != ch.member and s.member not in ch.excluded
+            not s.excluded
+            and not s.branch
+            and s.member != ch.member
+            and s.member not in ch.excluded
             for s in ch.ranking
         )
 

@@ -14,12 +14,12 @@ from handoff_sim import NOMINAL_Z, KinematicLoop, make_controller, offer
 
 from perception import GraspFrame, PerceptionResult
 from planner import ControllerConfig
-from planner.controller import BRANCH_REACHED_RAD
+from planner.controller import BRANCH_DWELL_S, BRANCH_REACHED_RAD
 from planner.grasp_pose import grasp_tcp_pose, pregrasp_position
 from planner.grasp_set import BRANCH_COST, GraspMember, nearest_turns, wrist_flipped
 from planner.types import Phase
 
-CFG = ControllerConfig(offer_settle_s=0.0)
+CFG = ControllerConfig(offer_settle_s=0.0, grasp_set_wrist_branch=True)  # off by default
 # A board's far edge high in front of the robot, its grasp z (the approach, reversed) tilted
 # 45 degrees up: the gripper comes down onto it from above.
 HIGH_EDGE = np.array([0.62, 0.06, 1.25])
@@ -140,7 +140,10 @@ def test_the_arm_changes_branch_then_grasps_the_high_edge(branch: bool) -> None:
         assert trace.phases() == ["WAIT"]
         assert trace.commands[-1].wait == "grasp_set_unreachable"
         return
-    assert trace.phases() == ["APPROACH", "GRASP", "CLOSE"], trace.phases()
+    # It waits BRANCH_DWELL_S first (a board on its way in may come into reach from here).
+    assert trace.phases() == ["WAIT", "APPROACH", "GRASP", "CLOSE"], trace.phases()
+    first = next(i for i, cmd in enumerate(trace.commands) if cmd.phase is Phase.APPROACH)
+    assert trace.times[first] >= BRANCH_DWELL_S
     assert any(moved)
     q5 = trace.commands[-1].arm_q_target[4]
     assert np.sign(math.sin(q5)) != np.sign(math.sin(c.ready_q[4]))
