@@ -550,7 +550,7 @@ class GraspSetSearch:
         """DLS IK of the TCP to (p, r) from ``q``; (arm angles, residual [m]). The elbow stays
         on the side of straight (q3 = 0) it starts on: a differential IK cannot follow a
         solution through the elbow singularity (noisy_skeleton seed 1008's scored grasp had
-        the elbow flipped, and the approach stalled 15 cm short)."""
+        the elbow flipped)."""
         m, d = self.model, self.data
         q = q.copy()
         lo, hi = self.lo, self.hi

@@ -147,3 +147,18 @@ def test_the_arm_changes_branch_then_grasps_the_high_edge(branch: bool) -> None:
     assert any(moved)
     q5 = trace.commands[-1].arm_q_target[4]
     assert np.sign(math.sin(q5)) != np.sign(math.sin(c.ready_q[4]))
+
+
+def test_the_scoring_ik_keeps_the_elbow_on_its_side(controller) -> None:
+    """Targets high and to the side: the scoring IK stops short rather than flip the elbow
+    through straight (a differential IK could not follow)."""
+    c = controller
+    search = c.grasp_set.search
+    c.reset(c.ready_q)
+    search.data.qpos[:] = c._data.qpos
+    _, rot = _fk(c, c.ready_q)
+    side = math.copysign(1.0, c.ready_q[2])
+    # (without the bound the IK ends with the elbow flipped at each of these)
+    for target in ([0.5, 0.3, 1.5], [0.7, 0.3, 1.5], [0.8, 0.3, 1.3]):
+        q, _ = search._ik(c.ready_q, np.array(target), rot, 48)
+        assert math.copysign(1.0, q[2]) == side and abs(q[2]) >= 0.02 - 1e-9
