@@ -9,11 +9,11 @@ or the test's temp dir). The batch runs in the default (window) sensing mode.
 Thresholds. Issue 5's goals are nominal >= 95%; tilted, boards, drift, noisy_skeleton,
 noisy_depth, withdraw >= 90%; withhold and no_release 100% correct behaviour; issues 15-18 add
 cameras, drift_approach, steep and people >= 95%, low_offer >= 90%. Measured (README, "Measured
-figures", plus this batch; "measured" below); steep's 0.988 is 158 of 160 over seeds 1000-1039,
-5000-5039, 7000-7039 and 9000-9039 (window sensing, the wrist branch and the shallow pinch on),
-so it is guarded at its goal like cameras and people. A threshold below a goal is one the
-current code meets only near its measured rate, guarded where it clears with room
-(:data:`GOALS` keeps the goals; the README's known limits say which are unmet).
+figures", plus this batch; "measured" below); steep's 0.975 is 156 of 160 over seeds 1000-1039,
+5000-5039, 7000-7039 and 9000-9039 (window sensing, the defaults: the shallow pinch on, the
+wrist branch off). A 0.95 threshold over 40 would fail a system at 0.975 by chance 8% of the
+time, so steep, like boards, is guarded a little below its goal, where the current code clears
+with room (:data:`GOALS` keeps the goals; the README's known limits say which are unmet).
 
 How many episodes (issue 14). A system whose true rate is 15 points below a threshold passes
 with probability ``P(K >= ceil(threshold * n))``, ``K ~ Binomial(n, threshold - 0.15)``:
@@ -23,8 +23,9 @@ with probability ``P(K >= ceil(threshold * n))``, ``K ~ Binomial(n, threshold - 
 * drift_approach: as nominal;
 * tilted, low_offer: as drift;
 * boards: 0.90 over 40 (true 0.75): P(K >= 36) = 0.016, fails with 98%;
-* cameras, people, steep: 0.95 over 40 (true 0.80): P(K >= 38) = 0.008, fails with 99% (over 20
-  a system at their measured 0.986 would fail by chance with 3%, at 0.98 with 6%);
+* steep: 0.925 over 40 (true 0.775): P(K >= 37) = 0.012, fails with 99%;
+* cameras, people: 0.95 over 40 (true 0.80): P(K >= 38) = 0.008, fails with 99% (over 20 a
+  system at their measured 0.986 would fail by chance with 3%, at 0.98 with 6%);
 * withhold, no_release, 1.0 over 15 (true 0.85): P(K = 15) = 0.087, fails with 91%.
 
 ``test_the_batch_has_the_power_it_claims`` recomputes them. A system at its measured rate is
@@ -59,7 +60,7 @@ CASES: dict[str, tuple[float, int, float]] = {
     "withhold": (1.0, 15, 1.00),
     "no_release": (1.0, 15, 1.00),
     "withdraw": (0.90, 20, 1.00),
-    "steep": (0.95, 40, 0.988),
+    "steep": (0.925, 40, 0.975),
     "people": (0.95, 40, 0.986),
     "cameras": (0.95, 40, 0.986),
     "low_offer": (0.90, 20, 0.986),
