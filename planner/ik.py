@@ -265,10 +265,19 @@ class ArmIK:
                 mink.SO3.from_matrix(target_rot), p + frac * delta
             )
         )
+        v = self._solve(self.tasks, dt_s)
+        if v is None:
+            return np.array(q_arm, dtype=float), False
+        dq = v[self.arm_dof] * dt_s
+        return self._capped(q_arm, dq, p, rot, speed_m_s * dt_s, angular_speed_rad_s * dt_s), True
+
+    def _solve(self, tasks: list[mink.Task], dt_s: float) -> np.ndarray | None:
+        """mink's velocity for ``tasks`` under every limit, the gripper frozen; None when the
+        QP has no solution."""
         try:
-            v = mink.solve_ik(
+            return mink.solve_ik(
                 self.configuration,
-                self.tasks,
+                tasks,
                 dt_s,
                 self.config.solver,
                 damping=self.config.solver_damping,
@@ -276,9 +285,7 @@ class ArmIK:
                 constraints=[self.freeze],
             )
         except mink.NoSolutionFound:
-            return np.array(q_arm, dtype=float), False
-        dq = v[self.arm_dof] * dt_s
-        return self._capped(q_arm, dq, p, rot, speed_m_s * dt_s, angular_speed_rad_s * dt_s), True
+            return None
 
     def joint_step(
         self,
@@ -301,21 +308,13 @@ class ArmIK:
         self.set_posture(q_goal)
         task.set_cost(JOINT_MOVE_COST)
         try:
-            v = mink.solve_ik(
-                self.configuration,
-                [task],
-                dt_s,
-                self.config.solver,
-                damping=self.config.solver_damping,
-                limits=self.limits,
-                constraints=[self.freeze],
-            )
-        except mink.NoSolutionFound:
-            return np.array(q_arm, dtype=float), False
+            v = self._solve([task], dt_s)
         finally:
             if target is not None:
                 task.set_target(target)
             task.set_cost(cost)
+        if v is None:
+            return np.array(q_arm, dtype=float), False
         dq = v[self.arm_dof] * dt_s
         return self._capped(q_arm, dq, p, rot, speed_m_s * dt_s, angular_speed_rad_s * dt_s), True
 
