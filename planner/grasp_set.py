@@ -787,10 +787,9 @@ class GraspChooser:
     def insertion_depth_m(self) -> float:
         """How far past the edge the TCP goes for the chosen member [m]: its last scoring's
         (``MemberScore.insertion_depth_m``), the config's ``insertion_depth_m`` before any."""
-        ch = self._choice
-        for s in ch.ranking:
-            if s.member == ch.member and math.isfinite(s.insertion_depth_m):
-                return s.insertion_depth_m
+        s = self.chosen_score
+        if s is not None and math.isfinite(s.insertion_depth_m):
+            return s.insertion_depth_m
         return self.config.insertion_depth_m
 
     def edges_of(
