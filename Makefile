@@ -1,17 +1,40 @@
 # Quick start: `make demo` runs one nominal handoff episode, `make test` runs the test suite.
-# Both create .venv on first use (Python 3.11+, pip from PyPI).
+# Both create .venv on first use (Python 3.11+), installing the exact versions in requirements.lock
+# (hash-checked, from PyPI). `make lock` re-resolves the lock after a change to pyproject.toml,
+# keeping every pin it can; `make lock-upgrade` takes the newest releases the ranges allow;
+# `make lock-check` (run by CI) fails when the lock no longer matches pyproject.toml.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test check format lint type bench clean
+LOCK := requirements.lock
+LOCK_ARGS := pyproject.toml --extra dev --extra ray --group build --python-version 3.11 --universal \
+	--generate-hashes --custom-compile-command "make lock" --quiet
 
-$(BIN)/.installed: pyproject.toml
+.PHONY: demo test check format lint type bench clean lock lock-upgrade lock-check
+
+# The venv's own pip installs the lock (hashes required), then the project itself without
+# dependencies or build isolation: its build backend is the locked setuptools.
+$(BIN)/.installed: pyproject.toml $(LOCK)
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev,ray]'
+	$(BIN)/pip install --quiet --require-hashes --no-deps -r $(LOCK)
+	$(BIN)/pip install --quiet --no-deps --no-build-isolation -e .
+	$(BIN)/pip check
 	touch $@
+
+lock: $(BIN)/.installed
+	$(BIN)/uv pip compile $(LOCK_ARGS) -o $(LOCK)
+
+lock-upgrade: $(BIN)/.installed
+	$(BIN)/uv pip compile $(LOCK_ARGS) --upgrade -o $(LOCK)
+
+# Re-resolves into a copy of the lock (uv keeps the copy's pins where they still satisfy
+# pyproject.toml), so it differs only when pyproject.toml asks for something the lock lacks.
+lock-check: $(BIN)/.installed
+	@tmp=$$(mktemp) && cp $(LOCK) $$tmp && $(BIN)/uv pip compile $(LOCK_ARGS) -o $$tmp \
+	  && if diff -u $(LOCK) $$tmp > $$tmp.diff; then echo "$(LOCK) matches pyproject.toml"; \
+	  else cat $$tmp.diff; echo "$(LOCK) is out of date with pyproject.toml: run make lock" >&2; exit 1; fi
 
 demo: $(BIN)/.installed
 	$(BIN)/jarvis-mj episode --scenario nominal --seed 0 --rrd out/nominal_seed0.rrd --json out/nominal_seed0.json

@@ -81,7 +81,8 @@ class DepthNoise:
             z += (rng.standard_normal(z.shape) * self.sigma_at_1m_m).astype(np.float32) * z * z
         if self.quantization_at_1m_m > 0:
             step = np.maximum(self.quantization_at_1m_m * z * z, 1e-6)
-            z = np.round(z / step) * step
+            # float32 at run time (NEP 50); numpy 2.4's stubs type the product float64
+            z = (np.round(z / step) * step).astype(np.float32, copy=False)
         if self.edge_dropout > 0:
             gx = np.zeros_like(z, dtype=bool)
             jump_x = np.abs(np.diff(depth, axis=1)) > self.edge_jump_m
