@@ -34,10 +34,10 @@ sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 import numpy as np  # noqa: E402
 
-from jarvis_mj.episode import Episode, build_episode  # noqa: E402
-from jarvis_mj.evaluate import run_batch  # noqa: E402
-from jarvis_mj.scoring import Scorer  # noqa: E402
-from jarvis_mj.world import World  # noqa: E402
+from jarvis_mj.batch.evaluate import run_batch  # noqa: E402
+from jarvis_mj.episode.loop import Episode, build_episode  # noqa: E402
+from jarvis_mj.episode.scoring import Scorer  # noqa: E402
+from jarvis_mj.sim.world import World  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "loop.json"
 WARMUP = 2  # records left out of a throughput: one per worker of the largest pool

@@ -29,7 +29,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from jarvis_mj.scene import SceneConfig, build_planning_model  # noqa: E402
+from jarvis_mj.sim.scene import SceneConfig, build_planning_model  # noqa: E402
 from perception import Capsule, GraspFrame, PerceptionResult, Skeleton, Sphere, Status  # noqa: E402
 from planner import ControllerConfig, HandoffController  # noqa: E402
 

@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from loop import _machine
 
-from jarvis_mj.episode import build_episode
+from jarvis_mj.episode.loop import build_episode
 
 RESULTS = Path(__file__).resolve().parent / "results" / "self_filter.json"
 

@@ -14,7 +14,7 @@ grid.
     python examples/custom_segmentation.py                       # 3 seeds of nominal, both ways
     python examples/custom_segmentation.py --scenario boards --episodes 10
 
-Episodes are built with ``jarvis_mj.episode.build_episode`` and the perceiver replaced before
+Episodes are built with ``jarvis_mj.episode.loop.build_episode`` and the perceiver replaced before
 ``episode.run()``; the same seeds run with both perceivers, so only the segmentation differs.
 """
 
@@ -33,8 +33,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from jarvis_mj.episode import build_episode
-from jarvis_mj.evaluate import wilson_interval
+from jarvis_mj.batch.evaluate import wilson_interval
+from jarvis_mj.episode.loop import build_episode
 from perception import (
     AoiCloud,
     Perceiver,

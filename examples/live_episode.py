@@ -18,7 +18,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; before mujoco is imported
 
-from jarvis_mj.episode import build_episode
+from jarvis_mj.episode.loop import build_episode
 from jarvis_mj.viz import Recorder
 
 

@@ -47,7 +47,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _sensing_flag(parser: argparse.ArgumentParser) -> None:
-    from jarvis_mj.sensors import DEFAULT_SENSING, SENSING_MODES
+    from jarvis_mj.sim.sensors import DEFAULT_SENSING, SENSING_MODES
 
     parser.add_argument(
         "--sensing",
@@ -140,7 +140,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _episode(args: argparse.Namespace) -> int:
-    from jarvis_mj.episode import build_episode
+    from jarvis_mj.episode.loop import build_episode
 
     episode = build_episode(args.scenario, args.seed, sensing=args.sensing, variant=args.variant)
     observer = None
@@ -172,7 +172,7 @@ def _episode(args: argparse.Namespace) -> int:
 def _stopped(args: argparse.Namespace, argv: list[str], exc: BaseException) -> int:
     """After SIGINT/SIGTERM stopped the batch (workers already stopped): what the file keeps,
     and the command that finishes the batch."""
-    from jarvis_mj.evaluate import Terminated, batch_records
+    from jarvis_mj.batch.evaluate import Terminated, batch_records
 
     if isinstance(exc, Terminated):
         what, code = "terminated (SIGTERM)", 128 + exc.signum
@@ -196,7 +196,7 @@ def _stopped(args: argparse.Namespace, argv: list[str], exc: BaseException) -> i
 
 
 def _eval(args: argparse.Namespace, argv: list[str]) -> int:
-    from jarvis_mj.evaluate import Terminated, stop_on_signals
+    from jarvis_mj.batch.evaluate import Terminated, stop_on_signals
 
     # SIGTERM (timeout, CI, SLURM, Kubernetes) stops the batch as Ctrl-C does: no worker
     # outlives the command, the file keeps complete lines only.
@@ -209,7 +209,13 @@ def _eval(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
-    from jarvis_mj.evaluate import Terminated, format_table, read_records, run_batch, summarize
+    from jarvis_mj.batch.evaluate import (
+        Terminated,
+        format_table,
+        read_records,
+        run_batch,
+        summarize,
+    )
 
     baseline = None
     if args.compare is not None:  # fail before the batch, not after it
@@ -217,7 +223,7 @@ def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
         if not baseline:
             raise JarvisError(f"--compare: no episode records in {args.compare}")
     if args.report is not None:
-        from jarvis_mj.report import require_matplotlib
+        from jarvis_mj.batch.report import require_matplotlib
 
         require_matplotlib()
     try:
@@ -241,7 +247,7 @@ def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
     print(format_table(summaries))
     print(f"records: {args.json}")
     if baseline is not None or args.report is not None:
-        from jarvis_mj import report
+        from jarvis_mj.batch import report
 
         if baseline is not None:
             print(f"compared with {args.compare}:")
@@ -261,15 +267,15 @@ def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 def _scenarios() -> int:
-    from jarvis_mj.scenario import builtin_names, load_scenario
+    from jarvis_mj.config.scenario import builtin_names, load_scenario
 
     return _list(builtin_names(), lambda n: load_scenario(n).description)
 
 
 def _benchmark(args: argparse.Namespace, argv: list[str]) -> int:
-    from jarvis_mj.benchmark import format_benchmark, load_split, run_benchmark
-    from jarvis_mj.evaluate import Terminated, stop_on_signals
-    from jarvis_mj.variants import load_variant
+    from jarvis_mj.batch.benchmark import format_benchmark, load_split, run_benchmark
+    from jarvis_mj.batch.evaluate import Terminated, stop_on_signals
+    from jarvis_mj.config.variants import load_variant
 
     split = load_split(args.split)  # bad names fail before anything runs
     for v in args.variant or []:
@@ -331,11 +337,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "scenarios":
             return _scenarios()
         if args.command == "variants":
-            from jarvis_mj.variants import builtin_variants, load_variant
+            from jarvis_mj.config.variants import builtin_variants, load_variant
 
             return _list(builtin_variants(), lambda n: load_variant(n).description)
         if args.command == "splits":
-            from jarvis_mj.benchmark import builtin_splits, load_split
+            from jarvis_mj.batch.benchmark import builtin_splits, load_split
 
             return _list(builtin_splits(), lambda n: load_split(n).description)
         return _bench(args.name)

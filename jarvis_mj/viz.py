@@ -1,6 +1,6 @@
 """Rerun recording of an episode: the only module of the project that imports rerun.
 
-:class:`Recorder` implements :class:`jarvis_mj.episode.EpisodeObserver`. It logs, on the
+:class:`Recorder` implements :class:`jarvis_mj.episode.loop.EpisodeObserver`. It logs, on the
 ``sim_time`` timeline (seconds of simulated time):
 
 * ``world/visual_geometries/<body>/<geom>`` — the cell's MJCF geometry (static, once, through
@@ -36,11 +36,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun_loader_mjcf import MJCFLogger
 
-from jarvis_mj.scoring import CLEARANCE_RANGE_M
+from jarvis_mj.episode.scoring import CLEARANCE_RANGE_M
 
 if TYPE_CHECKING:
-    from jarvis_mj.episode import Episode
-    from jarvis_mj.scoring import EpisodeResult
+    from jarvis_mj.episode.loop import Episode
+    from jarvis_mj.episode.scoring import EpisodeResult
     from perception import DepthFrame, PerceptionResult
     from planner import Command
 

@@ -29,5 +29,5 @@ def board_xml() -> Path:
 
 
 def scene_xml() -> Path:
-    """Cell + human + board composed with MJCF ``attach`` (the robot is added by jarvis_mj.scene)."""
+    """Cell + human + board composed with MJCF ``attach`` (the robot is added by jarvis_mj.sim.scene)."""
     return MODELS_DIR / "scene.xml"

@@ -6,7 +6,7 @@
 Runs ``jarvis-mj eval`` over the built-in scenarios in both sensing modes (JSON lines in
 out/readme_eval.jsonl for ``--sensing window``, out/readme_eval_full.jsonl for ``--sensing
 full``; the first K of the same seeds, default all N) and the fault suite (out/readme_faults.jsonl), then writes the success
-table, the window-vs-full comparison (Fisher's exact test per scenario, ``jarvis_mj.report``),
+table, the window-vs-full comparison (Fisher's exact test per scenario, ``jarvis_mj.batch.report``),
 the fault table and the numbers in bench/results/*.json between the README's
 ``<!-- figures:begin -->`` and ``<!-- figures:end -->`` markers.
 """
@@ -81,7 +81,7 @@ def main() -> None:
             faults_report.run_suite(args.fault_episodes, 2, 0, faults_jsonl)
         except subprocess.CalledProcessError as exc:
             _fail(f"the fault suite's `jarvis-mj eval` exited {exc.returncode}", faults_jsonl)
-    from jarvis_mj.evaluate import format_table, read_records, summarize
+    from jarvis_mj.batch.evaluate import format_table, read_records, summarize
 
     records = read_records(jsonl)
     full = read_records(full_jsonl)
@@ -100,7 +100,7 @@ def main() -> None:
     elif not records or (n_full and not full) or not faults:
         files = ((jsonl, records), (full_jsonl, full), (faults_jsonl, faults))
         _fail("--skip-eval: no earlier records to use", next(p for p, r in files if not r))
-    from jarvis_mj import report
+    from jarvis_mj.batch import report
 
     n_per = len(records) // len(SCENARIOS)
     full_seeds = {(r["_job"], r["seed"]) for r in full}

@@ -21,7 +21,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from jarvis_mj.episode import build_episode  # noqa: E402
+from jarvis_mj.episode.loop import build_episode  # noqa: E402
 from jarvis_mj.viz import Recorder  # noqa: E402
 
 

@@ -45,3 +45,20 @@ def test_every_public_import_is_exported(name: str) -> None:
         assert imported, f"found no imports in {name}/__init__.py; the check would be vacuous"
     unexported = sorted(imported - set(pkg.__all__))
     assert not unexported, f"imported in {name}/__init__.py but not in __all__: {unexported}"
+
+
+def test_old_flat_module_names_import_the_moved_modules() -> None:
+    from jarvis_mj._moved import MOVED
+
+    for old, new in MOVED.items():
+        assert importlib.import_module(old) is importlib.import_module(new), old
+
+
+def test_episode_package_reexports_the_loop_lazily() -> None:
+    import jarvis_mj.episode as episode
+    from jarvis_mj.episode import loop
+
+    for name in episode.__all__:
+        assert getattr(episode, name) is getattr(loop, name), name
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = episode.nope  # type: ignore[attr-defined]

@@ -27,7 +27,7 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; before mujoco is imported
 
-from jarvis_mj.episode import build_episode
+from jarvis_mj.episode.loop import build_episode
 from perception import Status
 
 HERE = Path(__file__).resolve().parent

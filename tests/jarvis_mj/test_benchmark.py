@@ -7,16 +7,16 @@ from pathlib import Path
 
 import pytest
 
-from jarvis_mj.benchmark import (
+from jarvis_mj.batch.benchmark import (
     builtin_splits,
     format_benchmark,
     load_split,
     summarize_variant,
 )
 from jarvis_mj.cli import main
+from jarvis_mj.config.scenario import builtin_names
+from jarvis_mj.config.variants import load_variant
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.scenario import builtin_names
-from jarvis_mj.variants import load_variant
 
 
 def test_splits_are_fixed_lists_of_builtin_scenarios() -> None:

@@ -8,11 +8,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from jarvis_mj.camera_check import CameraCheckConfig, pose_error
-from jarvis_mj.episode import build_episode
+from jarvis_mj.episode.faults import bump_rotation
+from jarvis_mj.episode.loop import build_episode
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.faults import bump_rotation
-from jarvis_mj.sensors import world_from_optical
+from jarvis_mj.robot.camera_check import CameraCheckConfig, pose_error
+from jarvis_mj.sim.sensors import world_from_optical
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from jarvis_mj.episode import build_episode, run_episode
+from jarvis_mj.episode.loop import build_episode, run_episode
 from jarvis_mj.errors import ConfigError
 
 
@@ -85,7 +85,7 @@ def test_perception_imports_neither_mujoco_rerun_nor_jarvis_mj() -> None:
 
 
 def test_planner_imports_neither_jarvis_mj_nor_rerun() -> None:
-    """planner/ never imports jarvis_mj, where the physics world (jarvis_mj.scene) and the
+    """planner/ never imports jarvis_mj, where the physics world (jarvis_mj.sim.scene) and the
     simulated human live; it solves on its own planning model (mujoco and mink are allowed)."""
     banned = {"jarvis_mj", "rerun"}
     bad = {p: sorted(m & banned) for p, m in _top_level_imports("planner").items() if m & banned}

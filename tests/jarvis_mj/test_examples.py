@@ -15,7 +15,7 @@ from types import ModuleType
 import numpy as np
 import pytest
 
-from jarvis_mj.scenario import load_scenario
+from jarvis_mj.config.scenario import load_scenario
 from perception import Status
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
+from jarvis_mj.batch.evaluate import run_batch
+from jarvis_mj.batch.executors import execute
+from jarvis_mj.episode.scoring import EpisodeResult
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.evaluate import run_batch
-from jarvis_mj.executors import execute
-from jarvis_mj.scoring import EpisodeResult
 
 WALL = set(EpisodeResult.WALL_CLOCK_FIELDS)
 

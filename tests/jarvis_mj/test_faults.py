@@ -1,6 +1,6 @@
 """Fault injection (issue 7): each fault's expected safe behaviour, shown by a seeded episode.
 
-The behaviour each test checks is the one documented in ``jarvis_mj.faults``. Every episode
+The behaviour each test checks is the one documented in ``jarvis_mj.episode.faults``. Every episode
 must end without robot-human contact. Episodes are shortened where the point is made early.
 """
 
@@ -14,12 +14,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from jarvis_mj.episode import Episode, build_episode
+from jarvis_mj.config.scenario import load_scenario
+from jarvis_mj.episode.faults import FaultConfig
+from jarvis_mj.episode.loop import Episode, build_episode
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.faults import FaultConfig
-from jarvis_mj.human import HumanPhase, HumanScript
-from jarvis_mj.scenario import load_scenario
-from jarvis_mj.scene import SceneConfig, SceneNames, build_physics
+from jarvis_mj.sim.human import HumanPhase, HumanScript
+from jarvis_mj.sim.scene import SceneConfig, SceneNames, build_physics
 from perception import Skeleton
 
 

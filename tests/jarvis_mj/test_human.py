@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.human import HumanBehaviour, HumanPhase, HumanScript, place_board_in_hand
-from jarvis_mj.scene import SceneNames, build_physics
+from jarvis_mj.sim.human import HumanBehaviour, HumanPhase, HumanScript, place_board_in_hand
+from jarvis_mj.sim.scene import SceneNames, build_physics
 
 NAMES = SceneNames()
 

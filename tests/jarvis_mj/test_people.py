@@ -8,18 +8,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from jarvis_mj.body import DRILLIS_CONTINI, HANDEDNESS, human_spec, model_handedness
+from jarvis_mj.config.scenario import load_scenario
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.human import (
+from jarvis_mj.sim.body import DRILLIS_CONTINI, HANDEDNESS, human_spec, model_handedness
+from jarvis_mj.sim.human import (
     MIN_FORWARD_FRAC,
     HumanBehaviour,
     HumanScript,
     offer_problem,
     place_board_in_hand,
 )
-from jarvis_mj.scenario import load_scenario
-from jarvis_mj.scene import HumanConfig, SceneConfig, SceneNames, build_person_check
-from jarvis_mj.sensors import SkeletonNoise, SkeletonTracker
+from jarvis_mj.sim.scene import HumanConfig, SceneConfig, SceneNames, build_person_check
+from jarvis_mj.sim.sensors import SkeletonNoise, SkeletonTracker
 from models import human_xml
 
 NAMES = SceneNames()

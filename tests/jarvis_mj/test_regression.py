@@ -43,7 +43,7 @@ from pathlib import Path
 
 import pytest
 
-from jarvis_mj.evaluate import format_table, run_batch, summarize
+from jarvis_mj.batch.evaluate import format_table, run_batch, summarize
 
 SHORTFALL = 0.15  # the drop below a threshold the batch must catch ...
 POWER = 0.90  # ... with at least this probability

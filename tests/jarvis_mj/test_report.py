@@ -10,10 +10,10 @@ from typing import Any
 import pytest
 from matplotlib.container import BarContainer
 
-from jarvis_mj import report
+from jarvis_mj.batch import report
+from jarvis_mj.batch.evaluate import summarize, wilson_interval
 from jarvis_mj.cli import main
 from jarvis_mj.errors import JarvisError
-from jarvis_mj.evaluate import summarize, wilson_interval
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

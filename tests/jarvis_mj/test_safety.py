@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from jarvis_mj.episode import build_episode
-from jarvis_mj.safety import (
+from jarvis_mj.episode.loop import build_episode
+from jarvis_mj.episode.safety import (
     ISO_TS_15066_REGIONS,
     SafetyMonitor,
     robot_effective_mass_kg,

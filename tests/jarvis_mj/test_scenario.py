@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from jarvis_mj.config.scenario import builtin_names, load_scenario
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.scenario import builtin_names, load_scenario
 
 REQUIRED = {
     "nominal",

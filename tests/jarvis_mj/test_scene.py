@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.scene import (
+from jarvis_mj.sim.scene import (
     BoardConfig,
     CameraConfig,
     SceneConfig,

@@ -9,7 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from jarvis_mj.body import (
+from jarvis_mj.config.scenario import load_scenario
+from jarvis_mj.errors import ConfigError
+from jarvis_mj.sim.body import (
     DRILLIS_CONTINI,
     SEATED_FRACTIONS,
     SHOE_ALLOWANCE_M,
@@ -17,16 +19,14 @@ from jarvis_mj.body import (
     model_posture,
     seated_dimensions,
 )
-from jarvis_mj.errors import ConfigError
-from jarvis_mj.human import (
+from jarvis_mj.sim.human import (
     CHEST_POSE,
     HumanBehaviour,
     HumanScript,
     offer_problem,
     place_board_in_hand,
 )
-from jarvis_mj.scenario import load_scenario
-from jarvis_mj.scene import HumanConfig, SceneConfig, SceneNames, build_person_check
+from jarvis_mj.sim.scene import HumanConfig, SceneConfig, SceneNames, build_person_check
 from models import human_xml
 
 NAMES = SceneNames()

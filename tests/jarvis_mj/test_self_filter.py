@@ -9,11 +9,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from jarvis_mj.episode import build_episode
+from jarvis_mj.episode.loop import build_episode
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.scene import build_planning_model
-from jarvis_mj.self_filter import RobotBody, SelfFilter, check_primitives, mask_from_primitives
-from jarvis_mj.sensors import world_from_optical
+from jarvis_mj.robot.self_filter import (
+    RobotBody,
+    SelfFilter,
+    check_primitives,
+    mask_from_primitives,
+)
+from jarvis_mj.sim.scene import build_planning_model
+from jarvis_mj.sim.sensors import world_from_optical
 from perception import Box, PerceptionError
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")

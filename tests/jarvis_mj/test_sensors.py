@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from jarvis_mj.human import HumanBehaviour, HumanScript, place_board_in_hand
-from jarvis_mj.scene import SceneNames, build_physics
-from jarvis_mj.sensors import DepthCamera, DepthNoise, SkeletonNoise, SkeletonTracker
+from jarvis_mj.sim.human import HumanBehaviour, HumanScript, place_board_in_hand
+from jarvis_mj.sim.scene import SceneNames, build_physics
+from jarvis_mj.sim.sensors import DepthCamera, DepthNoise, SkeletonNoise, SkeletonTracker
 
 WALL_Z = 1.234  # [m] distance of the wall from the camera
 BOX_X = 0.1  # [m] the box's left edge, right of the optical axis

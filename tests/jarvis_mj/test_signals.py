@@ -22,9 +22,9 @@ from pathlib import Path
 
 import pytest
 
+from jarvis_mj.batch.evaluate import read_records, run_batch
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.evaluate import read_records, run_batch
-from jarvis_mj.sensors import DEFAULT_SENSING
+from jarvis_mj.sim.sensors import DEFAULT_SENSING
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
 

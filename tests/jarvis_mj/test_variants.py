@@ -8,17 +8,17 @@ from pathlib import Path
 
 import pytest
 
+from jarvis_mj.batch.evaluate import batch_records, record_key, record_variant
 from jarvis_mj.cli import main
-from jarvis_mj.episode import build_episode
-from jarvis_mj.errors import ConfigError
-from jarvis_mj.evaluate import batch_records, record_key, record_variant
-from jarvis_mj.scenario import load_scenario
-from jarvis_mj.variants import (
+from jarvis_mj.config.scenario import load_scenario
+from jarvis_mj.config.variants import (
     DEFAULT_VARIANT,
     apply_variant,
     builtin_variants,
     load_variant,
 )
+from jarvis_mj.episode.loop import build_episode
+from jarvis_mj.errors import ConfigError
 
 DEPARTURES = {
     "no_filters",

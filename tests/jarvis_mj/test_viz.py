@@ -72,7 +72,7 @@ def rows_on_sim_time(rrd: Path) -> Counter[str]:
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
-    from jarvis_mj.episode import build_episode
+    from jarvis_mj.episode.loop import build_episode
 
     rrd = tmp_path_factory.mktemp("viz") / "nominal.rrd"
     episode = build_episode("nominal", 0)
@@ -141,7 +141,7 @@ def test_recorder_rejects_bad_settings(kwargs: dict[str, int]) -> None:
 
 
 def test_dropped_frames_and_missing_results_are_logged_without_error() -> None:
-    from jarvis_mj.episode import build_episode
+    from jarvis_mj.episode.loop import build_episode
 
     episode = build_episode("nominal", 0)
     recorder = Recorder(depth_every=1)  # no sink: the data stays in memory

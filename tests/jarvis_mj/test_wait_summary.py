@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from jarvis_mj.evaluate import format_table, summarize, wait_cause
+from jarvis_mj.batch.evaluate import format_table, summarize, wait_cause
 
 
 def _record(seed: int, outcome: str, final_phase: str, wait_s: dict[str, float]) -> dict:

@@ -12,10 +12,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from jarvis_mj.episode import Episode, build_episode
+from jarvis_mj.batch.evaluate import read_records, run_batch
+from jarvis_mj.episode.loop import Episode, build_episode
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.evaluate import read_records, run_batch
-from jarvis_mj.sensors import DepthCamera, DepthNoise
+from jarvis_mj.sim.sensors import DepthCamera, DepthNoise
 from perception import Box, Perceiver, PerceptionConfig, Skeleton, Status, aoi_pixel_window
 
 

@@ -1,5 +1,5 @@
-"""The world's own rules (jarvis_mj.world), the one fault injector (jarvis_mj.faults) and a
-scorer that only observes (jarvis_mj.scoring)."""
+"""The world's own rules (jarvis_mj.sim.world), the one fault injector (jarvis_mj.episode.faults) and a
+scorer that only observes (jarvis_mj.episode.scoring)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from jarvis_mj.episode import build_episode
-from jarvis_mj.faults import FaultConfig, FaultInjector, arrives
-from jarvis_mj.scenario import load_scenario
+from jarvis_mj.config.scenario import load_scenario
+from jarvis_mj.episode.faults import FaultConfig, FaultInjector, arrives
+from jarvis_mj.episode.loop import build_episode
 from perception import CameraIntrinsics, DepthFrame
 from planner import Command, Phase, Reason
 
@@ -118,7 +118,7 @@ def test_world_release_rule_and_scorer_only_observes() -> None:
     w.pad_contact_s = (need - 1) * w.model.opt.timestep
 
     def fake_contacts() -> object:
-        from jarvis_mj.world import Contacts
+        from jarvis_mj.sim.world import Contacts
 
         return Contacts(None, True, True)
 

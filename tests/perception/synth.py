@@ -429,7 +429,7 @@ def make_hand_scene(
     is all the Perceiver reads; the benchmark renders full frames. ``min_view_angle_deg``:
     the camera at least this far from the board normal (near 90: the board nearly edge-on);
     ``edge_dropout``: pixels next to a depth jump of more than 5 cm lose their return with
-    this probability (as ``jarvis_mj.sensors.DepthNoise``); ``render_palm`` and
+    this probability (as ``jarvis_mj.sim.sensors.DepthNoise``); ``render_palm`` and
     ``render_fingers`` False leave the palm, or the thumb and finger, out of the image.
     """
     rng = np.random.default_rng(seed)
@@ -591,7 +591,7 @@ def render_hand(
 
 
 #: Hand proportions of the adult hand model (fractions of hand length; the people issue's
-#: hand, ``jarvis_mj.body.HAND_FRACTIONS``, from Buryanov & Kotiuk 2010): palm length and
+#: hand, ``jarvis_mj.sim.body.HAND_FRACTIONS``, from Buryanov & Kotiuk 2010): palm length and
 #: breadth, thickness, finger radius, proximal phalanx, middle + distal phalanges.
 ADULT_HAND = {
     "palm": 0.57,

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from jarvis_mj.scene import SceneConfig, build_planning_model
+from jarvis_mj.sim.scene import SceneConfig, build_planning_model
 from perception import Capsule, GraspFrame, PerceptionResult, Skeleton, Sphere, Status
 from planner import Command, ControllerConfig, HandoffController
 

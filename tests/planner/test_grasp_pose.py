@@ -3,7 +3,7 @@ import pytest
 from handoff_sim import grasp_rotation
 from scipy.spatial.transform import Rotation
 
-from jarvis_mj.scene import SceneConfig, build_planning_model
+from jarvis_mj.sim.scene import SceneConfig, build_planning_model
 from planner import GripperAxes, grasp_tcp_pose, gripper_axes, pregrasp_position, tcp_rotation
 from planner.rotations import angle_between
 

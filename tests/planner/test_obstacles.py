@@ -3,7 +3,7 @@ import math
 import mujoco
 import numpy as np
 
-from jarvis_mj.scene import SceneConfig, build_planning_model
+from jarvis_mj.sim.scene import SceneConfig, build_planning_model
 from planner import ObstacleSet, robot_collision_geoms
 
 

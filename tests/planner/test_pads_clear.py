@@ -11,7 +11,7 @@ import numpy as np
 from handoff_sim import NOMINAL_Z, make_controller, offer
 from test_grasp_set import DEPTH, PAD_W, board
 
-from jarvis_mj.scene import SceneConfig, build_planning_model
+from jarvis_mj.sim.scene import SceneConfig, build_planning_model
 from planner.grasp_set import (
     OBSTACLE_DEPTH_MARGIN_M,
     OBSTACLE_MARGIN_M,

@@ -4,11 +4,11 @@ A scenario file has these top-level keys (every one optional except ``name``)::
 
     name, description, expect ("handover" | "keep"), time_limit_s, camera_rate_hz,
     hold_duration_s, mix (list of scenario names: each episode runs one, drawn by seed),
-    [scene.robot] [scene.human] [scene.board] [scene.camera]   -> jarvis_mj.scene configs
-    [human]                                                     -> jarvis_mj.human.HumanBehaviour
-    [depth_noise] [skeleton_noise]                              -> jarvis_mj.sensors
+    [scene.robot] [scene.human] [scene.board] [scene.camera]   -> jarvis_mj.sim.scene configs
+    [human]                                                     -> jarvis_mj.sim.human.HumanBehaviour
+    [depth_noise] [skeleton_noise]                              -> jarvis_mj.sim.sensors
     [perception] [controller]                                   -> PerceptionConfig / ControllerConfig
-    [faults]                                                    -> jarvis_mj.faults.FaultConfig
+    [faults]                                                    -> jarvis_mj.episode.faults.FaultConfig
     [randomize]  "dotted.path" = [low, high] | {choice = [...]}
 
 ``[randomize]`` draws from the episode's generator: ``[low, high]`` is uniform (element-wise
@@ -31,10 +31,10 @@ from typing import Any
 
 import numpy as np
 
+from jarvis_mj.episode.faults import FaultConfig
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.faults import FaultConfig
-from jarvis_mj.human import HumanBehaviour, offer_problem
-from jarvis_mj.scene import (
+from jarvis_mj.sim.human import HumanBehaviour, offer_problem
+from jarvis_mj.sim.scene import (
     BoardConfig,
     CameraConfig,
     HumanConfig,
@@ -42,7 +42,7 @@ from jarvis_mj.scene import (
     SceneConfig,
     build_person_check,
 )
-from jarvis_mj.sensors import DepthNoise, SkeletonNoise
+from jarvis_mj.sim.sensors import DepthNoise, SkeletonNoise
 from perception import PerceptionConfig
 from planner import ControllerConfig
 
@@ -162,7 +162,7 @@ class EpisodeSpec:
     perception: dict[str, Any]
     controller: dict[str, Any]
     faults: FaultConfig
-    variant: str = "ours"  # the named configuration applied (jarvis_mj.variants)
+    variant: str = "ours"  # the named configuration applied (jarvis_mj.config.variants)
 
 
 def config_from_overrides(cls: type, overrides: dict[str, Any], where: str, **fixed: Any) -> Any:
@@ -248,7 +248,7 @@ class Scenario:
 def realisation_problem(spec: EpisodeSpec) -> str | None:
     """Why the sampled person cannot do what ``spec`` asks (None when they can): the offer out
     of reach, an impossible reach speed, the arm or the board inside the bench
-    (:func:`jarvis_mj.human.offer_problem`, on a robot-less model of the cell)."""
+    (:func:`jarvis_mj.sim.human.offer_problem`, on a robot-less model of the cell)."""
     model = build_person_check(spec.scene).compile()
     problem = offer_problem(model, spec.human)
     return None if problem is None else f"human: {problem}"
@@ -345,7 +345,7 @@ def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSp
 
 def builtin_names() -> list[str]:
     """Names of the scenarios shipped in ``jarvis_mj/scenarios``."""
-    files = resources.files("jarvis_mj") / "scenarios"
+    files = resources.files("jarvis_mj.config") / "scenarios"
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
 
 
@@ -363,7 +363,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         names = builtin_names()
         if s not in names:
             raise ConfigError(f"unknown scenario {s!r}; built-in scenarios: {', '.join(names)}")
-        text = (resources.files("jarvis_mj") / "scenarios" / f"{s}.toml").read_text()
+        text = (resources.files("jarvis_mj.config") / "scenarios" / f"{s}.toml").read_text()
         source = f"<builtin {s}>"
     try:
         table = tomllib.loads(text)

@@ -1,13 +1,13 @@
 """The camera check: the robot's own arm, always in view, against where its model says it is.
 
-The robot knows its geometry (:class:`jarvis_mj.self_filter.RobotBody`, at the measured joint
+The robot knows its geometry (:class:`jarvis_mj.robot.self_filter.RobotBody`, at the measured joint
 state) and believes it knows where its camera is (the calibration). Each check:
 
 1. samples the robot's seen surface (collision geometry) with outward normals;
 2. projects it with the current camera estimate and picks the pixels around it (dilated by
    the largest error the check corrects, ``search_px``), a sparse grid;
 3. reads the measured depth there (a full frame has it; a window sensor casts those rays too:
-   :meth:`jarvis_mj.sensors.DepthCamera.measure_pixels`);
+   :meth:`jarvis_mj.sim.sensors.DepthCamera.measure_pixels`);
 4. aligns the measured points to the model's surface by trimmed point-to-plane ICP, a 6-DoF
    least squares about the camera's optical centre, the trimming distance shrinking each
    round (outliers: the bench, the person, the board);
@@ -32,7 +32,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.self_filter import RobotBody
+from jarvis_mj.robot.self_filter import RobotBody
 from perception import Box, CameraIntrinsics
 from perception.checks import Range, check_ranges
 

@@ -17,9 +17,9 @@ from enum import Enum
 import mujoco
 import numpy as np
 
-from jarvis_mj.body import model_posture
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.scene import SceneNames
+from jarvis_mj.sim.body import model_posture
+from jarvis_mj.sim.scene import SceneNames
 from perception.checks import Range, check_ranges, check_vector
 
 __all__ = [
@@ -360,7 +360,7 @@ class HumanScript:
         self._withdrawn = False
         self._released = False
         self._retract_after_release = False
-        # Faults (jarvis_mj.faults): a sudden jerk of the hand, a forced withdrawal.
+        # Faults (jarvis_mj.episode.faults): a sudden jerk of the hand, a forced withdrawal.
         self._yank_dq = np.zeros(7)
         self._yank_start_s = math.inf
         self._yank_duration_s = 0.1
@@ -534,7 +534,7 @@ def offer_problem(
 ) -> str | None:
     """Why this person cannot do ``behaviour`` in ``model``, or None when they can.
 
-    ``model`` holds the person, the board and the cell (``jarvis_mj.scene.build_person_check``
+    ``model`` holds the person, the board and the cell (``jarvis_mj.sim.scene.build_person_check``
     compiles one without the robot). Unrealisable: the offer is out of the arm's reach, or
     the reach cannot run at the drawn peak speed (:class:`HumanScript` refuses it), or the arm
     or the board would be inside something of the cell (the bench) at the chest pose or the

@@ -3,7 +3,7 @@
 A variant is an overlay of the ``[perception]`` and ``[controller]`` tables of a scenario
 (:class:`perception.PerceptionConfig`, :class:`planner.ControllerConfig`): it changes how the
 robot perceives and acts, never the world (the person, the board, the camera, the noise). The
-built-ins live in ``jarvis_mj/variants/*.toml``; a user's own is a TOML file of the same form::
+built-ins live in ``jarvis_mj/config/variants/*.toml``; a user's own is a TOML file of the same form::
 
     name = "my_variant"
     description = "What it changes and why."
@@ -16,7 +16,7 @@ built-ins live in ``jarvis_mj/variants/*.toml``; a user's own is a TOML file of 
     use_hand_sphere = false
 
 ``ours`` (no overlay) is the default. ``paper`` is the paper as written; each other built-in
-undoes one departure, so a benchmark run (:mod:`jarvis_mj.benchmark`) measures its effect.
+undoes one departure, so a benchmark run (:mod:`jarvis_mj.batch.benchmark`) measures its effect.
 The variant's values win over a scenario's own ``[perception]`` / ``[controller]`` entries.
 """
 
@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 from jarvis_mj.errors import ConfigError
 
 if TYPE_CHECKING:
-    from jarvis_mj.scenario import EpisodeSpec
+    from jarvis_mj.config.scenario import EpisodeSpec
 
 __all__ = [
     "DEFAULT_VARIANT",
@@ -70,7 +70,7 @@ class Variant:
 
 def builtin_variants() -> list[str]:
     """Names of the variants shipped in ``jarvis_mj/variants``, ``ours`` and ``paper`` first."""
-    files = resources.files("jarvis_mj") / "variants"
+    files = resources.files("jarvis_mj.config") / "variants"
     names = sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
     first = [n for n in (DEFAULT_VARIANT, "paper") if n in names]
     return first + [n for n in names if n not in first]
@@ -98,7 +98,7 @@ def load_variant(name_or_path: Variant | str | Path) -> Variant:
                 f"unknown variant {s!r}; built-in variants: {', '.join(names)} "
                 "(or a path to a variant .toml file)"
             )
-        text = (resources.files("jarvis_mj") / "variants" / f"{s}.toml").read_text()
+        text = (resources.files("jarvis_mj.config") / "variants" / f"{s}.toml").read_text()
         source, ref = f"<builtin variant {s}>", s
     try:
         table = tomllib.loads(text)
@@ -134,7 +134,7 @@ def load_variant(name_or_path: Variant | str | Path) -> Variant:
 
 def _check(variant: Variant, source: str) -> None:
     """Build both configs with the overlays, so a bad field fails when the variant loads."""
-    from jarvis_mj.scenario import config_from_overrides
+    from jarvis_mj.config.scenario import config_from_overrides
     from perception import PerceptionConfig
     from planner import ControllerConfig
 

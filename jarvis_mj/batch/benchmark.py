@@ -1,12 +1,12 @@
 """The handover benchmark: fixed splits, named variants, one table per variant.
 
-A split (``jarvis_mj/splits/*.toml``) fixes the protocol's episodes: a list of built-in
+A split (``jarvis_mj/config/splits/*.toml``) fixes the protocol's episodes: a list of built-in
 scenarios, the first seed and the number of seeds per scenario, and the sensing mode. Every
-variant (:mod:`jarvis_mj.variants`) runs the same episodes, so each departure from the paper is
+variant (:mod:`jarvis_mj.config.variants`) runs the same episodes, so each departure from the paper is
 measured against ``ours`` on the same people, boards and noise. ``docs/benchmark.md`` is the
 protocol (time limits, the release rule, the outcomes after HandoverSim, the safety figures).
 
-:func:`run_benchmark` reuses the batch evaluation (:func:`jarvis_mj.evaluate.run_batch`: a
+:func:`run_benchmark` reuses the batch evaluation (:func:`jarvis_mj.batch.evaluate.run_batch`: a
 process pool or Ray, a progress bar, each record written as it finishes, ``resume``), one
 JSON-lines file per variant in the output folder, then writes ``benchmark.md``,
 ``summary.json`` and the plots next to them.
@@ -24,11 +24,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from jarvis_mj.batch.evaluate import run_batch, wilson_interval
+from jarvis_mj.config.scenario import builtin_names
+from jarvis_mj.config.variants import DEFAULT_VARIANT, Variant, builtin_variants, load_variant
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.evaluate import run_batch, wilson_interval
-from jarvis_mj.scenario import builtin_names
-from jarvis_mj.sensors import DEFAULT_SENSING, SENSING_MODES
-from jarvis_mj.variants import DEFAULT_VARIANT, Variant, builtin_variants, load_variant
+from jarvis_mj.sim.sensors import DEFAULT_SENSING, SENSING_MODES
 
 __all__ = [
     "DEFAULT_SPLIT",
@@ -65,7 +65,7 @@ class Split:
 
 def builtin_splits() -> list[str]:
     """Names of the splits shipped in ``jarvis_mj/splits``."""
-    files = resources.files("jarvis_mj") / "splits"
+    files = resources.files("jarvis_mj.config") / "splits"
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
 
 
@@ -79,7 +79,9 @@ def load_split(name: str) -> Split:
     if name not in names:
         raise ConfigError(f"unknown split {name!r}; built-in splits: {', '.join(names)}")
     source = f"<builtin split {name}>"
-    table = tomllib.loads((resources.files("jarvis_mj") / "splits" / f"{name}.toml").read_text())
+    table = tomllib.loads(
+        (resources.files("jarvis_mj.config") / "splits" / f"{name}.toml").read_text()
+    )
     unknown = sorted(set(table) - _SPLIT_KEYS)
     if unknown:
         raise ConfigError(f"{source}: unknown key {unknown[0]!r}; accepted: {sorted(_SPLIT_KEYS)}")
@@ -143,7 +145,7 @@ def summarize_variant(
     ours: Sequence[dict[str, Any]] | None = None,
 ) -> VariantSummary:
     """The summary of one variant's records (and its test against ``ours``' records)."""
-    from jarvis_mj.report import fisher_p
+    from jarvis_mj.batch.report import fisher_p
 
     n = len(records)
     k = sum(1 for r in records if r.get("success"))
@@ -266,8 +268,8 @@ def format_benchmark(split: Split, summaries: Sequence[VariantSummary]) -> str:
 def iso_limits() -> str:
     """The ISO/TS 15066 limits table for the cell's robot (its effective mass from the model's
     link masses, the gripper and a default board as payload)."""
-    from jarvis_mj.safety import iso_limits_table, robot_effective_mass_kg
-    from jarvis_mj.scene import SceneConfig, SceneNames, build_physics
+    from jarvis_mj.episode.safety import iso_limits_table, robot_effective_mass_kg
+    from jarvis_mj.sim.scene import SceneConfig, SceneNames, build_physics
 
     names = SceneNames()
     model = build_physics(SceneConfig()).compile()
@@ -309,7 +311,7 @@ def run_benchmark(
             raise ConfigError(f"two variants are named {v.name!r}: each needs its own name")
         seen.add(v.name)
     if plots:
-        from jarvis_mj.report import require_matplotlib
+        from jarvis_mj.batch.report import require_matplotlib
 
         require_matplotlib()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -347,7 +349,7 @@ def run_benchmark(
         + "\n"
     )
     if plots:
-        from jarvis_mj.report import plot_variants
+        from jarvis_mj.batch.report import plot_variants
 
         plot_variants(summaries).savefig(out_dir / "success_by_variant.png", dpi=110)
     return summaries

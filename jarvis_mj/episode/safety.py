@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from jarvis_mj.world import World
+from jarvis_mj.sim.world import World
 
 __all__ = [
     "ISO_TS_15066_REGIONS",

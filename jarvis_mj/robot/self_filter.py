@@ -39,7 +39,7 @@ __all__ = [
 ]
 
 CAMERA_GEOM_GROUPS = (0, 1, 3)
-"""Geom groups a depth sensor sees (``jarvis_mj.sensors.DepthCamera``): collision geometry."""
+"""Geom groups a depth sensor sees (``jarvis_mj.sim.sensors.DepthCamera``): collision geometry."""
 PRIMITIVE_KINDS = ("sphere", "capsule", "cylinder", "box")
 _KIND_CODE = {name: i for i, name in enumerate(PRIMITIVE_KINDS)}
 DEFAULT_MARGIN_M = 0.015

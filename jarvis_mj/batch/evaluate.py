@@ -28,12 +28,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from jarvis_mj.batch.executors import check_executor, execute
+from jarvis_mj.config.scenario import load_scenario
+from jarvis_mj.config.variants import DEFAULT_VARIANT, load_variant
+from jarvis_mj.episode.scoring import OUTCOMES
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.executors import check_executor, execute
-from jarvis_mj.scenario import load_scenario
-from jarvis_mj.scoring import OUTCOMES
-from jarvis_mj.sensors import DEFAULT_SENSING, SENSING_MODES
-from jarvis_mj.variants import DEFAULT_VARIANT, load_variant
+from jarvis_mj.sim.sensors import DEFAULT_SENSING, SENSING_MODES
 
 __all__ = [
     "ScenarioSummary",
@@ -69,7 +69,7 @@ def _run_one(
     variant: str = DEFAULT_VARIANT,
 ) -> dict[str, Any]:
     scenario, seed = job
-    from jarvis_mj.episode import run_episode
+    from jarvis_mj.episode.loop import run_episode
 
     try:
         record = run_episode(scenario, seed, sensing=sensing, variant=variant).to_dict()
@@ -295,10 +295,10 @@ def run_batch(
     variant: str = DEFAULT_VARIANT,
 ) -> list[dict[str, Any]]:
     """Run ``episodes`` seeds (``seed``, ``seed + 1``, ...) of each scenario with one
-    ``variant`` of the robot (:mod:`jarvis_mj.variants`: a built-in name or a file path).
+    ``variant`` of the robot (:mod:`jarvis_mj.config.variants`: a built-in name or a file path).
 
     Each finished episode is appended to ``json_path`` at once, whichever executor
-    (``jarvis_mj.executors``: "process" pool or "ray") ran it. Returns all records of this
+    (``jarvis_mj.batch.executors``: "process" pool or "ray") ran it. Returns all records of this
     batch (including those found in the file when resuming: only those of the same
     ``sensing`` and variant, so a resumed batch is the batch that was asked for).
 

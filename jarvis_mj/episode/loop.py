@@ -3,7 +3,7 @@
 Physics runs at the model's timestep (500 Hz); the depth camera, skeleton tracker, perception
 and the controller run at the camera rate (30 Hz); actuator targets hold in between. Perception
 and the controller see only the depth frame, the camera calibration, the tracker's points and the
-robot's own joint state; scoring (``jarvis_mj.scoring``) reads the ground truth.
+robot's own joint state; scoring (``jarvis_mj.episode.scoring``) reads the ground truth.
 
 An observer (``jarvis_mj.viz.Recorder``) may watch the loop; it never changes it.
 """
@@ -18,23 +18,23 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from jarvis_mj.camera_check import CameraCheck, CameraMonitor
-from jarvis_mj.errors import ConfigError
-from jarvis_mj.faults import FaultInjector
-from jarvis_mj.human import HumanScript, place_board_in_hand
-from jarvis_mj.scenario import (
+from jarvis_mj.config.scenario import (
     EpisodeSpec,
     Scenario,
     controller_config,
     load_scenario,
     perception_config,
 )
-from jarvis_mj.scene import SceneNames, build_physics, build_planning_model
-from jarvis_mj.scoring import EpisodeResult, Scorer
-from jarvis_mj.self_filter import RobotBody, SelfFilter
-from jarvis_mj.sensors import DEFAULT_SENSING, DepthCamera, SkeletonTracker, world_from_optical
-from jarvis_mj.variants import DEFAULT_VARIANT, Variant, apply_variant
-from jarvis_mj.world import World
+from jarvis_mj.config.variants import DEFAULT_VARIANT, Variant, apply_variant
+from jarvis_mj.episode.faults import FaultInjector
+from jarvis_mj.episode.scoring import EpisodeResult, Scorer
+from jarvis_mj.errors import ConfigError
+from jarvis_mj.robot.camera_check import CameraCheck, CameraMonitor
+from jarvis_mj.robot.self_filter import RobotBody, SelfFilter
+from jarvis_mj.sim.human import HumanScript, place_board_in_hand
+from jarvis_mj.sim.scene import SceneNames, build_physics, build_planning_model
+from jarvis_mj.sim.sensors import DEFAULT_SENSING, DepthCamera, SkeletonTracker, world_from_optical
+from jarvis_mj.sim.world import World
 from perception import (
     Box,
     DepthFrame,
@@ -84,7 +84,7 @@ class Episode:
     """Everything one episode owns; built by :func:`build_episode`, run by :meth:`run`.
 
     Each camera cycle reads sense → perceive → plan → act (:meth:`cycle`); the physics steps
-    in between (:meth:`World.step <jarvis_mj.world.World.step>`) and the scorer judges every
+    in between (:meth:`World.step <jarvis_mj.sim.world.World.step>`) and the scorer judges every
     step. Faults enter only through :attr:`faults`, at its named points.
     """
 
@@ -160,7 +160,7 @@ class Episode:
 
     @property
     def sensing(self) -> str:
-        """How the depth camera measures (``jarvis_mj.sensors.SENSING_MODES``)."""
+        """How the depth camera measures (``jarvis_mj.sim.sensors.SENSING_MODES``)."""
         return self.camera.sensing
 
     def sense(self) -> tuple[DepthFrame | None, Skeleton]:
@@ -322,8 +322,8 @@ def build_episode(
     """Sample the scenario with ``seed`` and build the world, sensors, perception and control.
 
     ``sensing`` is how the depth camera measures (``window`` or ``full``, see
-    :class:`jarvis_mj.sensors.DepthCamera`); ``variant`` is the named configuration of the
-    robot (:mod:`jarvis_mj.variants`: its ``[perception]`` and ``[controller]`` overlays). Both
+    :class:`jarvis_mj.sim.sensors.DepthCamera`); ``variant`` is the named configuration of the
+    robot (:mod:`jarvis_mj.config.variants`: its ``[perception]`` and ``[controller]`` overlays). Both
     are part of the episode and of its record; neither changes the world.
 
     All randomness flows from one generator, ``np.random.default_rng(seed)``, split into

@@ -1,7 +1,7 @@
 """Batch reports: PNG plots and a Markdown page from episode records, and old-vs-new comparison.
 
 :func:`write_report` turns the records of a batch (the JSON lines ``jarvis-mj eval --json``
-writes, see :class:`jarvis_mj.scoring.EpisodeResult`) into ``out_dir/report.md`` and, next to
+writes, see :class:`jarvis_mj.episode.scoring.EpisodeResult`) into ``out_dir/report.md`` and, next to
 it, these plots (one bar, box or group per scenario, by the name the scenario was run as):
 
 * ``success_rate.png`` — success rate with its 95% Wilson interval as error bars;
@@ -31,14 +31,14 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from jarvis_mj.batch.evaluate import ScenarioSummary, format_table, summarize
+from jarvis_mj.episode.scoring import OUTCOMES
 from jarvis_mj.errors import JarvisError
-from jarvis_mj.evaluate import ScenarioSummary, format_table, summarize
-from jarvis_mj.scoring import OUTCOMES
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from jarvis_mj.benchmark import VariantSummary
+    from jarvis_mj.batch.benchmark import VariantSummary
 
 __all__ = [
     "PLOTS",

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from jarvis_mj.body import model_handedness
 from jarvis_mj.errors import ConfigError, RenderError
-from jarvis_mj.scene import SceneNames
+from jarvis_mj.sim.body import model_handedness
+from jarvis_mj.sim.scene import SceneNames
 from perception import CameraIntrinsics, DepthFrame, Skeleton
 from perception.checks import Range, check_ranges
 
@@ -384,7 +384,7 @@ class SkeletonTracker:
 
     It reports the offering arm, the one that holds the board (OpenNI tracks both arms; a
     handover system follows the arm that offers): the sites ``human/elbow`` and ``human/hand``,
-    which are on the person's left for a left-hander (:mod:`jarvis_mj.body` mirrors the
+    which are on the person's left for a left-hander (:mod:`jarvis_mj.sim.body` mirrors the
     person), never the other arm (``human/idle_*``). :attr:`arm` says which side it is.
     """
 

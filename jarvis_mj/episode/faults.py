@@ -3,7 +3,7 @@ them at the loop's named points (:class:`FaultInjector`).
 
 Each fault is off by default; ``jarvis-mj eval --scenario faults`` runs the built-in fault
 scenarios (``faults_*.toml``) together. Skeleton-tracker faults (outlier bursts into the head,
-dropouts up to 5 s) are ``[skeleton_noise]`` options (:class:`jarvis_mj.sensors.SkeletonNoise`)
+dropouts up to 5 s) are ``[skeleton_noise]`` options (:class:`jarvis_mj.sim.sensors.SkeletonNoise`)
 and are counted in ``faults_injected`` as ``skeleton_outlier`` / ``skeleton_dropout``.
 
 The expected safe behaviour of each fault, and the test that shows it
@@ -49,7 +49,7 @@ from perception.checks import Range, check_ranges, check_vector
 from planner import Command, Phase
 
 if TYPE_CHECKING:
-    from jarvis_mj.human import HumanScript
+    from jarvis_mj.sim.human import HumanScript
     from perception import DepthFrame, PerceptionResult
 
 __all__ = ["FaultConfig", "FaultInjector", "arrives", "bump_rotation"]

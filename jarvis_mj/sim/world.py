@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from jarvis_mj.human import HumanBehaviour, HumanScript
-from jarvis_mj.scene import SceneNames
+from jarvis_mj.sim.human import HumanBehaviour, HumanScript
+from jarvis_mj.sim.scene import SceneNames
 
 __all__ = ["Contacts", "World", "board_samples"]
 

@@ -13,8 +13,8 @@ Outcomes:
 * ``timeout``: none of the above by the time limit.
 
 The scorer only observes and judges: the world's own rules (the person lets go when both
-finger pads have touched the board for ``release_contact_s``) live in :mod:`jarvis_mj.world`,
-the faults in :mod:`jarvis_mj.faults`.
+finger pads have touched the board for ``release_contact_s``) live in :mod:`jarvis_mj.sim.world`,
+the faults in :mod:`jarvis_mj.episode.faults`.
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from jarvis_mj.safety import SafetyMonitor
-from jarvis_mj.scenario import EpisodeSpec
-from jarvis_mj.world import World
+from jarvis_mj.config.scenario import EpisodeSpec
+from jarvis_mj.episode.safety import SafetyMonitor
+from jarvis_mj.sim.world import World
 from perception import PerceptionConfig, Plane, grasp_query_point
 from planner import Command, Phase
 
@@ -74,13 +74,13 @@ class EpisodeResult:
     back_offs: dict[str, int] = field(default_factory=dict)  # {reason: times entered}
     # {why: seconds} the robot spent in WAIT, by planner.types.Command.wait
     wait_s: dict[str, float] = field(default_factory=dict)
-    # Ground-truth safety figures (jarvis_mj.safety); None when the robot never came close.
+    # Ground-truth safety figures (jarvis_mj.episode.safety); None when the robot never came close.
     peak_speed_within_10cm_m_s: float | None = None
     peak_speed_within_30cm_m_s: float | None = None
     peak_contact_force_n: float | None = None
-    handedness: str = "right"  # the person (jarvis_mj.scene.HumanConfig)
+    handedness: str = "right"  # the person (jarvis_mj.sim.scene.HumanConfig)
     stature_m: float | None = None  # None: the default person
-    posture: str = "standing"  # the person's (jarvis_mj.scene.HumanConfig)
+    posture: str = "standing"  # the person's (jarvis_mj.sim.scene.HumanConfig)
     # The camera pose the robot ended with (its calibration, corrected by the camera check)
     # against the true one: rotation [deg] and translation [mm]; None without a camera check.
     camera_error_deg: float | None = None

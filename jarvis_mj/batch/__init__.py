@@ -1,0 +1,2 @@
+"""Batches of episodes: evaluation (``evaluate``), where they run (``executors``), the benchmark
+(``benchmark``) and its report (``report``)."""
