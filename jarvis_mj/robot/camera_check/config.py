@@ -1,0 +1,89 @@
+"""The camera check's tunables (:class:`CameraCheckConfig`), validated when built."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from jarvis_mj.errors import ConfigError
+from perception.checks import Range, check_ranges
+
+__all__ = ["CameraCheckConfig"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class CameraCheckConfig:
+    """Tunables of the camera check [m, px, s].
+
+    Attributes:
+        sample_spacing_m: spacing of the model's surface samples.
+        cell_px: the pixel grid the check measures (one pixel per cell).
+        search_px: the largest image shift the coarse search tries (64 px is about 7 deg at
+            fy = 525 px).
+        fine_search_px: how far around the model's projection (at the coarse pose) the ICP's
+            pixels are measured.
+        max_pixels: at most this many pixels measured per check (an even subset).
+        trim_m: the ICP rounds' trimming distances, largest first.
+        recheck_pixels, recheck_trim_m: the same for a verification of a calibrated camera
+            (it starts close: fewer pixels, only the fine rounds).
+        rounds_per_trim: ICP rounds at each trimming distance.
+        translation_prior_m: the prior's standard deviation of the camera's translation
+            error (a knock turns the camera on its mount more than it moves it); 0 = none.
+        min_inliers: a check needs this many points within the last trimming distance.
+        max_rms_m: ... and their point-to-plane RMS at most this.
+        max_step_deg, max_step_m: ... and its last round's update at most this.
+        recheck_s: a passed calibration is verified this often.
+        recheck_tolerance_deg, recheck_tolerance_m: a verification within this of the
+            calibration confirms it unchanged.
+        retry_s: a failed check is retried this often.
+    """
+
+    sample_spacing_m: float = 0.004
+    cell_px: int = 4
+    search_px: int = 64
+    fine_search_px: int = 12
+    max_pixels: int = 1500
+    trim_m: tuple[float, ...] = (0.06, 0.03, 0.015, 0.01)
+    recheck_pixels: int = 600
+    recheck_trim_m: tuple[float, ...] = (0.02, 0.01)
+    rounds_per_trim: int = 3
+    translation_prior_m: float = 0.003
+    min_inliers: int = 150
+    max_rms_m: float = 0.006
+    max_step_deg: float = 0.15
+    max_step_m: float = 0.003
+    recheck_s: float = 3.0
+    recheck_tolerance_deg: float = 0.6
+    recheck_tolerance_m: float = 0.015
+    retry_s: float = 0.2
+
+    def __post_init__(self) -> None:
+        check_ranges(
+            self,
+            {
+                "sample_spacing_m": Range(0.001, 0.05),
+                "cell_px": Range(1, 32, integer=True),
+                "search_px": Range(0, 200, integer=True),
+                "fine_search_px": Range(0, 100, integer=True),
+                "max_pixels": Range(50, 100000, integer=True),
+                "recheck_pixels": Range(50, 100000, integer=True),
+                "rounds_per_trim": Range(1, 20, integer=True),
+                "translation_prior_m": Range(0.0, 1.0),
+                "min_inliers": Range(6, 100000, integer=True),
+                "max_rms_m": Range(0.0, 0.1, lo_open=True),
+                "max_step_deg": Range(0.0, 10.0, lo_open=True),
+                "max_step_m": Range(0.0, 0.1, lo_open=True),
+                "recheck_s": Range(0.0, 60.0, lo_open=True),
+                "recheck_tolerance_deg": Range(0.0, 10.0),
+                "recheck_tolerance_m": Range(0.0, 0.5),
+                "retry_s": Range(0.0, 60.0, lo_open=True),
+            },
+            ConfigError,
+            "camera_check",
+        )
+        for name in ("trim_m", "recheck_trim_m"):
+            trims = tuple(float(v) for v in getattr(self, name))
+            if not trims or any(not 0.001 <= v <= 1.0 for v in trims):
+                raise ConfigError(
+                    f"camera_check.{name} must be distances in [0.001, 1] m; got {trims}"
+                )
+            object.__setattr__(self, name, trims)
