@@ -44,7 +44,7 @@ if TYPE_CHECKING:
     from perception import DepthFrame, PerceptionResult
     from planner import Command
 
-__all__ = ["Recorder", "blueprint"]
+__all__ = ["METRIC_PANELS", "Recorder", "blueprint"]
 
 TIMELINE = "sim_time"
 PlayState = Literal["paused", "playing", "following"]
@@ -62,15 +62,24 @@ _METRICS = {
     "ik_ms": "IK time [ms]",
     "gripper_opening": "gripper opening command (1 open, 0 closed)",
 }
+METRIC_PANELS = {
+    "clearance [m]": ("clearance_m", "min_clearance_m", "perceived_clearance_m"),
+    "latency [ms]": ("perception_ms", "ik_ms"),
+    "gripper [1 open, 0 closed]": ("gripper_opening",),
+}
+"""Time-series panel name (with its one unit) -> the ``metrics/`` series it plots."""
 _PERCEPTION_ENTITIES = ("aoi", "aoi_points", "target_points", "forearm", "hand_sphere", "grasp")
 
 
 def blueprint(play_state: PlayState | None = None) -> rrb.Blueprint:
     """The viewer layout for debugging a handoff.
 
-    A large 3D view of ``world`` on the left; on the right, the depth image (``world/camera``),
-    the ``metrics/**`` time series and the ``events`` log, stacked. ``play_state`` ("paused",
-    "playing", "following") sets the time panel; None leaves the viewer's default.
+    A large 3D view of ``world`` on the left; on the right, stacked, the depth image
+    (``world/camera``), one time-series panel per unit of the ``metrics/`` series
+    (:data:`METRIC_PANELS`: clearances [m], latencies [ms], the gripper opening; on one axis the
+    clearances would be flat lines under the milliseconds) and the ``events`` log.
+    ``play_state`` ("paused", "playing", "following") sets the time panel; None leaves the
+    viewer's default.
     """
     panels = (
         []
@@ -92,9 +101,16 @@ def blueprint(play_state: PlayState | None = None) -> rrb.Blueprint:
             ),
             rrb.Vertical(
                 rrb.Spatial2DView(origin=f"{WORLD}/camera", name="depth camera"),
-                rrb.TimeSeriesView(origin="metrics", name="metrics"),
+                *(
+                    rrb.TimeSeriesView(
+                        origin="metrics",
+                        name=panel,
+                        contents=[f"+ $origin/{name}" for name in series],
+                    )
+                    for panel, series in METRIC_PANELS.items()
+                ),
                 rrb.TextLogView(origin="events", name="events"),
-                row_shares=[2, 2, 1],
+                row_shares=[4, 2, 2, 1, 2],
             ),
             column_shares=[3, 2],
         ),

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import rerun.blueprint as rrb
 
-from jarvis_mj.viz import Recorder, blueprint, xyzw_from_wxyz
+from jarvis_mj.viz import _METRICS, METRIC_PANELS, Recorder, blueprint, xyzw_from_wxyz
 
 # Entities that must carry data on the sim_time timeline after a 1.5 s nominal episode.
 TIMED_ENTITIES = (
@@ -111,7 +111,7 @@ def test_geometry_is_logged_once(recorded: tuple[Path, object]) -> None:
     assert all(n <= 1 for p, n in timed.items() if p.startswith("/world/visual_geometries/"))
 
 
-def test_blueprint_lays_out_the_four_views() -> None:
+def test_blueprint_lays_out_the_views() -> None:
     bp = blueprint()
     assert isinstance(bp, rrb.Blueprint)
     root = bp.root_container
@@ -120,13 +120,29 @@ def test_blueprint_lays_out_the_four_views() -> None:
     assert isinstance(right, rrb.Vertical)
     views = [left, *right.contents]
     kinds = [type(v) for v in views]
-    assert kinds == [rrb.Spatial3DView, rrb.Spatial2DView, rrb.TimeSeriesView, rrb.TextLogView]
+    series = [rrb.TimeSeriesView] * len(METRIC_PANELS)
+    assert kinds == [rrb.Spatial3DView, rrb.Spatial2DView, *series, rrb.TextLogView]
     assert [str(getattr(v, "origin", None)) for v in views] == [
         "world",
         "world/camera",
-        "metrics",
+        *["metrics"] * len(METRIC_PANELS),
         "events",
     ]
+
+
+def test_each_metric_is_in_one_panel_of_one_unit() -> None:
+    """Metres, milliseconds and the gripper opening never share an axis."""
+    logged = set(_METRICS)
+    panels = [set(series) for series in METRIC_PANELS.values()]
+    assert set().union(*panels) == logged
+    assert sum(len(p) for p in panels) == len(logged)  # each series in exactly one panel
+    units = {"clearance [m]": "_m", "latency [ms]": "_ms"}
+    for panel, suffix in units.items():
+        assert all(name.endswith(suffix) for name in METRIC_PANELS[panel]), panel
+    for name, label in _METRICS.items():
+        panel = next(p for p, series in METRIC_PANELS.items() if name in series)
+        unit = panel[panel.index("[") :]
+        assert label.endswith(unit) or panel.startswith("gripper"), (name, label, panel)
 
 
 def test_quaternion_order_is_converted() -> None:
