@@ -1,14 +1,22 @@
-"""Regenerate the README's measured figures from real runs (never typed by hand).
+"""Regenerate the measured figures from real runs (never typed by hand).
 
     python scripts/update_readme.py [--episodes N] [--full-episodes K] [--fault-episodes M]
-                                    [--skip-eval]
+                                    [--skip-eval] [--keep-window] [--bench-only]
 
 Runs ``jarvis-mj eval`` over the built-in scenarios in both sensing modes (JSON lines in
 out/readme_eval.jsonl for ``--sensing window``, out/readme_eval_full.jsonl for ``--sensing
-full``; the first K of the same seeds, default all N) and the fault suite (out/readme_faults.jsonl), then writes the success
-table, the window-vs-full comparison (Fisher's exact test per scenario, ``jarvis_mj.batch.report``),
-the fault table and the numbers in bench/results/*.json between the README's
-``<!-- figures:begin -->`` and ``<!-- figures:end -->`` markers.
+full``; the first K of the same seeds, default all N) and the fault suite
+(out/readme_faults.jsonl), then writes, each between its markers:
+
+* docs/figures.md, ``<!-- figures:begin -->`` / ``<!-- figures:end -->``: the success table,
+  the window-vs-full comparison (Fisher's exact test per scenario, ``jarvis_mj.batch.report``)
+  and the fault table;
+* docs/figures.md, ``<!-- bench:begin -->`` / ``<!-- bench:end -->``: bench/results/*.json as
+  tables (``scripts/bench_tables.py``);
+* README.md, ``<!-- success:begin -->`` / ``<!-- success:end -->``: the success table alone.
+
+``--skip-eval`` rebuilds all three from the JSON lines an earlier run left in out/;
+``--bench-only`` rewrites only the bench tables (no records needed).
 """
 
 from __future__ import annotations
@@ -28,13 +36,40 @@ SCENARIOS = [
 ]  # fmt: skip
 
 
+README = ROOT / "README.md"
+FIGURES = ROOT / "docs" / "figures.md"
+BENCH_NAMES = ("perception", "planner", "loop", "self_filter")
+
+
 def _fail(why: str, path: Path) -> NoReturn:
-    """Stop without touching the README (its figures must come from a complete run)."""
-    sys.exit(f"update_readme: {why} ({path}); README.md left unchanged")
+    """Stop without touching a page (its figures must come from a complete run)."""
+    sys.exit(f"update_readme: {why} ({path}); README.md and docs/figures.md left unchanged")
+
+
+def _between(text: str, tag: str, body: list[str], path: Path) -> str:
+    """``text`` with the lines between ``<!-- tag:begin -->`` and ``<!-- tag:end -->`` replaced."""
+    begin, end = f"<!-- {tag}:begin -->", f"<!-- {tag}:end -->"
+    if begin not in text or end not in text:
+        _fail(f"no {begin} ... {end} markers", path)
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return head + begin + "\n" + "\n".join(body) + "\n" + end + tail
+
+
+def bench_lines() -> list[str]:
+    """Every bench/results/NAME.json there is, as tables."""
+    from bench_tables import bench_section
+
+    lines: list[str] = []
+    for name in BENCH_NAMES:
+        path = ROOT / "bench" / "results" / f"{name}.json"
+        if path.exists():
+            lines += bench_section(name, json.loads(path.read_text()))
+    return lines
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--full-episodes", type=int, help="seeds of the full-render comparison")
     ap.add_argument("--fault-episodes", type=int, default=24)
@@ -45,7 +80,18 @@ def main() -> None:
         help="reuse a complete out/readme_eval.jsonl of this --episodes (same code) instead of "
         "running the window eval again",
     )
+    ap.add_argument(
+        "--bench-only",
+        action="store_true",
+        help="rewrite only docs/figures.md's bench tables from bench/results/*.json",
+    )
     args = ap.parse_args()
+    sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT / "scripts"))
+    if args.bench_only:
+        FIGURES.write_text(_between(FIGURES.read_text(), "bench", bench_lines(), FIGURES))
+        print(f"updated the bench tables of {FIGURES}")
+        return
     n_full = args.episodes if args.full_episodes is None else args.full_episodes
     jsonl = ROOT / "out" / "readme_eval.jsonl"
     full_jsonl = ROOT / "out" / "readme_eval_full.jsonl"
@@ -72,8 +118,6 @@ def main() -> None:
             proc = subprocess.run(cmd, check=False, cwd=ROOT)
             if proc.returncode != 0:
                 _fail(f"`jarvis-mj eval --sensing {sensing}` exited {proc.returncode}", path)
-    sys.path.insert(0, str(ROOT))
-    sys.path.insert(0, str(ROOT / "scripts"))
     import faults_report
 
     if not args.skip_eval:
@@ -105,11 +149,14 @@ def main() -> None:
     n_per = len(records) // len(SCENARIOS)
     full_seeds = {(r["_job"], r["seed"]) for r in full}
     same_seeds = [r for r in records if (r["_job"], r["seed"]) in full_seeds]
-    parts = [
+    success = [
         f"Success rates from `jarvis-mj eval --sensing window` ({n_per} seeded episodes per "
         f"scenario, seeds from 5000; {len(records)} episodes in `out/readme_eval.jsonl`):",
         "",
         format_table(summarize(records)),
+    ]
+    parts = [
+        *success,
         "",
         *(
             [
@@ -134,37 +181,12 @@ def main() -> None:
         faults_report.format_report(faults),
         "",
     ]
-    for name in ("perception", "planner", "loop"):
-        path = ROOT / "bench" / "results" / f"{name}.json"
-        if not path.exists():
-            continue
-        data = json.loads(path.read_text())
-        rows = [
-            f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
-            for k, v in data.items()
-            if not isinstance(v, dict)
-        ]
-        machine = data.get("machine", {})
-        where = (
-            f"{machine.get('cores')} cores, {machine.get('cpu')}"
-            if isinstance(machine, dict)
-            else str(machine)
-        )
-        parts += [
-            f"`bench/{name}.py` ({where}, {data.get('date')}):",
-            "",
-            "| figure | value |",
-            "|---|---|",
-            *rows,
-            "",
-        ]
-    readme = ROOT / "README.md"
-    text = readme.read_text()
-    begin, end = "<!-- figures:begin -->", "<!-- figures:end -->"
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(end, 1)
-    readme.write_text(head + begin + "\n" + "\n".join(parts) + "\n" + end + tail)
-    print(f"updated {readme}")
+    figures = _between(FIGURES.read_text(), "figures", parts, FIGURES)
+    figures = _between(figures, "bench", bench_lines(), FIGURES)
+    readme = _between(README.read_text(), "success", success, README)
+    FIGURES.write_text(figures)
+    README.write_text(readme)
+    print(f"updated {README} and {FIGURES}")
 
 
 if __name__ == "__main__":
