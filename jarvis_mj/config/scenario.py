@@ -8,6 +8,7 @@ A scenario file has these top-level keys (every one optional except ``name``)::
     [human]                                                     -> jarvis_mj.sim.human.HumanBehaviour
     [depth_noise] [skeleton_noise]                              -> jarvis_mj.sim.sensors
     [perception] [controller]                                   -> PerceptionConfig / ControllerConfig
+        (their sections as sub-tables: [controller.grasp_set], [perception.ransac], ...)
     [faults]                                                    -> jarvis_mj.episode.faults.FaultConfig
     [randomize]  "dotted.path" = [low, high] | {choice = [...]}
 
@@ -22,8 +23,6 @@ import copy
 import dataclasses
 import itertools
 import tomllib
-import types
-import typing
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -31,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from jarvis_mj.config.tables import _coerce, build_dataclass, config_from_overrides
 from jarvis_mj.episode.faults import FaultConfig
 from jarvis_mj.errors import ConfigError
 from jarvis_mj.sim.human import HumanBehaviour, offer_problem
@@ -87,68 +87,9 @@ _SCENE_SECTIONS = {
 _EXPECT = ("handover", "keep")
 
 
-def _field_types(cls: type) -> dict[str, Any]:
-    hints = typing.get_type_hints(cls)
-    return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.init}
-
-
-def _coerce(value: Any, hint: Any, where: str) -> Any:
-    """Check ``value`` against a simple type hint; lists become tuples."""
-    origin = typing.get_origin(hint)
-    if origin is typing.Literal:
-        allowed = typing.get_args(hint)
-        if value not in allowed:
-            raise ConfigError(f"{where} must be one of {list(allowed)}; got {value!r}")
-        return value
-    if origin in (typing.Union, types.UnionType):
-        return value
-    if origin is tuple:
-        if not isinstance(value, list | tuple):
-            raise ConfigError(f"{where} must be a list; got {value!r}")
-        args = typing.get_args(hint)
-        n = len(args) if args and args[-1] is not Ellipsis else None
-        if n is not None and len(value) != n:
-            raise ConfigError(f"{where} must be a list of {n} numbers; got {value!r}")
-        return tuple(value)
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false; got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} must be an integer; got {value!r}")
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{where} must be a number; got {value!r}")
-        return float(value)
-    if hint is str and not isinstance(value, str):
-        raise ConfigError(f"{where} must be a string; got {value!r}")
-    return value
-
-
-def build_dataclass(cls: type, table: dict[str, Any], where: str) -> Any:
-    """``cls(**table)`` with unknown keys and wrong types reported by name."""
-    if not isinstance(table, dict):
-        raise ConfigError(f"[{where}] must be a table; got {table!r}")
-    hints = _field_types(cls)
-    unknown = sorted(set(table) - set(hints))
-    if unknown:
-        raise ConfigError(
-            f"unknown field {where}.{unknown[0]}; accepted fields: {', '.join(sorted(hints))}"
-        )
-    kwargs = {k: _coerce(v, hints[k], f"{where}.{k}") for k, v in table.items()}
-    try:
-        return cls(**kwargs)
-    except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-
-
 @dataclass(frozen=True)
 class EpisodeSpec:
-    """One episode's concrete, sampled configuration."""
+    """One episode's concrete, sampled configuration: every config built and validated."""
 
     scenario: str
     expect: str
@@ -159,47 +100,27 @@ class EpisodeSpec:
     human: HumanBehaviour
     depth_noise: DepthNoise
     skeleton_noise: SkeletonNoise
-    perception: dict[str, Any]
-    controller: dict[str, Any]
+    perception: PerceptionConfig
+    """Built when the scenario is sampled: its ``[perception]`` table on the defaults, with
+    ``robot_reference`` the robot's base position (``scene.robot.base_pos``) [m]."""
+    controller: ControllerConfig
+    """Built when the scenario is sampled: its ``[controller]`` table on the defaults, with
+    ``control_rate_hz`` the camera rate unless the table sets it [Hz]."""
     faults: FaultConfig
     variant: str = "ours"  # the named configuration applied (jarvis_mj.config.variants)
 
 
-def config_from_overrides(cls: type, overrides: dict[str, Any], where: str, **fixed: Any) -> Any:
-    """``cls(**overrides, **fixed)``; unknown fields and bad values reported as ConfigError."""
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(overrides) - names)
-    if unknown:
-        raise ConfigError(
-            f"unknown field {where}.{unknown[0]}; accepted fields: {', '.join(sorted(names))}"
-        )
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
-    kwargs.update(fixed)
-    try:
-        return cls(**kwargs)
-    except (TypeError, ValueError) as exc:
-        msg = f"{where}.{exc}" if _names_field(exc, names) else f"{where}: {exc}"
-        raise ConfigError(msg) from None
-
-
-def _names_field(exc: Exception, names: set[str]) -> bool:
-    return str(exc).split(" ", 1)[0] in names
-
-
 def perception_config(spec: EpisodeSpec) -> PerceptionConfig:
-    """The perception config of an episode: the scenario's overrides, the robot as reference."""
-    return config_from_overrides(
-        PerceptionConfig,
-        spec.perception,
-        "perception",
-        robot_reference=tuple(spec.scene.robot.base_pos),
-    )
+    """The perception config of an episode (``spec.perception``): the scenario's
+    ``[perception]`` table, the robot's base as ``robot_reference``, any variant on top."""
+    return spec.perception
 
 
 def controller_config(spec: EpisodeSpec) -> ControllerConfig:
-    """The controller config: the scenario's overrides; it runs at the camera rate."""
-    overrides = {"control_rate_hz": spec.camera_rate_hz, **spec.controller}
-    return config_from_overrides(ControllerConfig, overrides, "controller")
+    """The controller config of an episode (``spec.controller``): the scenario's
+    ``[controller]`` table, running at the camera rate unless it says otherwise, any variant
+    on top."""
+    return spec.controller
 
 
 @dataclass(frozen=True)
@@ -318,26 +239,43 @@ def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSp
         if not isinstance(table.get(section, {}), dict):
             raise ConfigError(f"{where}: [{section}] must be a table")
     try:
-        spec = EpisodeSpec(
+        time_limit_s = number("time_limit_s", 15.0, 1.0, 600.0)
+        camera_rate_hz = number("camera_rate_hz", 30.0, 5.0, 120.0)
+        hold_duration_s = number("hold_duration_s", 1.0, 0.1, 30.0)
+        human = build_dataclass(HumanBehaviour, table.get("human", {}), "human")
+        depth_noise = build_dataclass(DepthNoise, table.get("depth_noise", {}), "depth_noise")
+        skeleton_noise = build_dataclass(
+            SkeletonNoise, table.get("skeleton_noise", {}), "skeleton_noise"
+        )
+        faults = build_dataclass(FaultConfig, table.get("faults", {}), "faults")
+        # The perception and controller configs are built (and checked) now, not when an
+        # episode runs: perception measures from the robot's base, the controller runs at the
+        # camera rate (a scenario's own control_rate_hz wins).
+        perception = config_from_overrides(
+            PerceptionConfig,
+            table.get("perception", {}),
+            "perception",
+            robot_reference=tuple(scene.robot.base_pos),
+        )
+        controller = config_from_overrides(
+            ControllerConfig,
+            {"control_rate_hz": camera_rate_hz, **table.get("controller", {})},
+            "controller",
+        )
+        return EpisodeSpec(
             scenario=name,
             expect=expect,
-            time_limit_s=number("time_limit_s", 15.0, 1.0, 600.0),
-            camera_rate_hz=number("camera_rate_hz", 30.0, 5.0, 120.0),
-            hold_duration_s=number("hold_duration_s", 1.0, 0.1, 30.0),
+            time_limit_s=time_limit_s,
+            camera_rate_hz=camera_rate_hz,
+            hold_duration_s=hold_duration_s,
             scene=scene,
-            human=build_dataclass(HumanBehaviour, table.get("human", {}), "human"),
-            depth_noise=build_dataclass(DepthNoise, table.get("depth_noise", {}), "depth_noise"),
-            skeleton_noise=build_dataclass(
-                SkeletonNoise, table.get("skeleton_noise", {}), "skeleton_noise"
-            ),
-            perception=dict(table.get("perception", {})),
-            controller=dict(table.get("controller", {})),
-            faults=build_dataclass(FaultConfig, table.get("faults", {}), "faults"),
+            human=human,
+            depth_noise=depth_noise,
+            skeleton_noise=skeleton_noise,
+            perception=perception,
+            controller=controller,
+            faults=faults,
         )
-        # The perception and controller tables are checked now too, not when an episode runs.
-        perception_config(spec)
-        controller_config(spec)
-        return spec
     except ConfigError as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith(where) else f"{where}: {msg}") from None

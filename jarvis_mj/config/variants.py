@@ -15,6 +15,9 @@ built-ins live in ``jarvis_mj/config/variants/*.toml``; a user's own is a TOML f
     [controller]
     use_hand_sphere = false
 
+    [controller.grasp_set]      # a section of the config is a sub-table
+    max_angle_deg = 20
+
 ``ours`` (no overlay) is the default. ``paper`` is the paper as written; each other built-in
 undoes one departure, so a benchmark run (:mod:`jarvis_mj.batch.benchmark`) measures its effect.
 The variant's values win over a scenario's own ``[perception]`` / ``[controller]`` entries.
@@ -29,6 +32,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from jarvis_mj.config.tables import config_from_overrides
 from jarvis_mj.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -56,8 +60,9 @@ class Variant:
             so a replay runs the same variant).
         description: what it changes.
         departs: the paper -> code row it measures ("" for ``ours``).
-        perception: overlay of :class:`perception.PerceptionConfig` fields.
-        controller: overlay of :class:`planner.ControllerConfig` fields.
+        perception: overlay of :class:`perception.PerceptionConfig` fields (the TOML table as
+            read: a section's overlay is a sub-table).
+        controller: overlay of :class:`planner.ControllerConfig` fields (likewise).
     """
 
     name: str
@@ -134,7 +139,6 @@ def load_variant(name_or_path: Variant | str | Path) -> Variant:
 
 def _check(variant: Variant, source: str) -> None:
     """Build both configs with the overlays, so a bad field fails when the variant loads."""
-    from jarvis_mj.config.scenario import config_from_overrides
     from perception import PerceptionConfig
     from planner import ControllerConfig
 
@@ -148,12 +152,17 @@ def _check(variant: Variant, source: str) -> None:
 
 
 def apply_variant(spec: EpisodeSpec, variant: Variant | str) -> EpisodeSpec:
-    """``spec`` with the variant's overlays on its ``[perception]`` and ``[controller]`` tables
-    (the variant's values win) and ``spec.variant`` set to the variant's ``ref``."""
+    """``spec`` with the variant's ``[perception]`` and ``[controller]`` tables overlaid on its
+    built configs (the variant's values win; a sub-table overlays that section only) and
+    ``spec.variant`` set to the variant's ``ref``."""
     v = load_variant(variant)
     return dataclasses.replace(
         spec,
-        perception={**spec.perception, **v.perception},
-        controller={**spec.controller, **v.controller},
+        perception=config_from_overrides(
+            type(spec.perception), v.perception, "perception", spec.perception
+        ),
+        controller=config_from_overrides(
+            type(spec.controller), v.controller, "controller", spec.controller
+        ),
         variant=v.ref,
     )

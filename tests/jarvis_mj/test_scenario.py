@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 import pytest
 
-from jarvis_mj.config.scenario import builtin_names, load_scenario
+from jarvis_mj.config.scenario import (
+    builtin_names,
+    config_from_overrides,
+    controller_config,
+    load_scenario,
+    perception_config,
+)
 from jarvis_mj.errors import ConfigError
+from perception import PerceptionConfig
+from planner import ControllerConfig
 
 REQUIRED = {
     "nominal",
@@ -100,3 +111,97 @@ def test_missing_file_and_unknown_name() -> None:
         load_scenario("no/such/file.toml")
     with pytest.raises(ConfigError, match="built-in scenarios: "):
         load_scenario("nominall")
+
+
+# -- nested config tables (config_from_overrides), on toy configs -----------------------------
+@dataclass(frozen=True, kw_only=True)
+class _Pads:
+    enabled: bool = True
+    width_m: float = 0.01
+    angles: int = 3
+    offsets_m: tuple[float, ...] = (0.0,)
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.angles <= 9:
+            raise ValueError(f"angles must be an integer in [1, 9]; got {self.angles!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Toy:
+    MOVED_FIELDS: ClassVar[Mapping[str, str]] = {
+        "pads_width_m": "pads.width_m",
+        "pads": "pads.enabled",
+    }
+    rate_hz: float = 30.0
+    pads: _Pads = field(default_factory=lambda: _Pads(angles=5))
+
+    def __post_init__(self) -> None:
+        if not self.rate_hz > 0:
+            raise ValueError(f"rate_hz must be a finite number > 0; got {self.rate_hz!r}")
+        if self.pads.width_m > 0.05:  # a section checked by the config that holds it
+            raise ValueError(f"pads.width_m must be <= 0.05; got {self.pads.width_m!r}")
+
+
+def test_sections_are_sub_tables_built_on_the_base() -> None:
+    toy = config_from_overrides(
+        _Toy, {"rate_hz": 10, "pads": {"angles": 7, "offsets_m": [0.0, 0.01]}}, "toy"
+    )
+    assert toy == _Toy(rate_hz=10, pads=_Pads(angles=7, offsets_m=(0.0, 0.01)))
+    assert isinstance(toy.pads.offsets_m, tuple)  # TOML's lists become tuples
+    # The section's default is the holder's (angles 5), not the section class's own (3).
+    assert config_from_overrides(_Toy, {"pads": {"width_m": 0.02}}, "toy").pads.angles == 5
+    # A table on top of a built config: only what it names changes, the base stays as it was.
+    over = config_from_overrides(_Toy, {"pads": {"enabled": False}}, "toy", toy)
+    assert over == _Toy(rate_hz=10, pads=_Pads(enabled=False, angles=7, offsets_m=(0.0, 0.01)))
+    assert toy.pads.enabled is True
+    assert config_from_overrides(_Toy, {}, "toy", toy) == toy
+    fixed = config_from_overrides(_Toy, {"rate_hz": 10}, "toy", rate_hz=99.0)
+    assert fixed.rate_hz == 99.0  # fixed fields are set last
+    nested = config_from_overrides(_Pads, {"offsets_m": [[0.0, 1.0], [2.0]]}, "pads")
+    assert nested.offsets_m == ((0.0, 1.0), (2.0,))
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ({"pads_width_m": 0.02}, "toy.pads_width_m moved to [toy.pads] width_m"),
+        ({"pads": False}, "toy.pads moved to [toy.pads] enabled"),
+        ({"bogus": 1}, "unknown field toy.bogus; accepted fields: pads, rate_hz"),
+        (
+            {"pads": {"bogus": 1}},
+            "unknown field toy.pads.bogus; accepted fields: angles, enabled, offsets_m, width_m",
+        ),
+        ({"rate_hz": -1.0}, "toy.rate_hz must be a finite number > 0; got -1.0"),
+        ({"pads": {"angles": 20}}, "toy.pads.angles must be an integer in [1, 9]; got 20"),
+        ({"pads": {"width_m": 0.1}}, "toy.pads.width_m must be <= 0.05; got 0.1"),
+        ({"pads": {"angles": 2, "extra": {"x": 1}}}, "unknown field toy.pads.extra"),
+    ],
+)
+def test_nested_tables_name_the_full_path(table: dict[str, Any], message: str) -> None:
+    with pytest.raises(ConfigError) as exc:
+        config_from_overrides(_Toy, table, "toy")
+    assert str(exc.value).startswith(message), str(exc.value)
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Outer:
+    inner: _Pads = field(default_factory=_Pads)  # a section without MOVED_FIELDS
+
+
+def test_a_section_given_as_a_value_is_named() -> None:
+    with pytest.raises(ConfigError, match=r"\[pads\.inner\] must be a table; got 3"):
+        config_from_overrides(_Outer, {"inner": 3}, "pads")
+
+
+# -- the episode's built configs ---------------------------------------------------------------
+def test_spec_carries_the_built_configs(tmp_path: Path) -> None:
+    spec = load_scenario("nominal").sample(np.random.default_rng(0))
+    assert isinstance(spec.perception, PerceptionConfig)
+    assert isinstance(spec.controller, ControllerConfig)
+    assert spec.perception.robot_reference == tuple(spec.scene.robot.base_pos)
+    assert spec.controller.control_rate_hz == spec.camera_rate_hz
+    assert perception_config(spec) is spec.perception
+    assert controller_config(spec) is spec.controller
+    own = _write(tmp_path, 'name = "x"\ncamera_rate_hz = 20\n[controller]\ncontrol_rate_hz = 50\n')
+    spec = load_scenario(own).sample(np.random.default_rng(0))
+    assert spec.controller.control_rate_hz == 50.0  # the scenario's own rate wins

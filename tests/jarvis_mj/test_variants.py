@@ -81,15 +81,20 @@ def test_bad_variant_files_are_named(tmp_path: Path, text: str, needles: list[st
 
 def test_a_variant_changes_the_robot_never_the_world() -> None:
     spec = load_scenario("nominal").sample(__import__("numpy").random.default_rng(3))
-    spec = dataclasses.replace(spec, controller={"standoff_m": 0.12})
+    spec = dataclasses.replace(
+        spec, controller=dataclasses.replace(spec.controller, standoff_m=0.12)
+    )
     out = apply_variant(spec, "no_hand_sphere")
     assert out.variant == "no_hand_sphere"
-    assert out.perception == {"hand_sphere": False}
-    assert out.controller == {"standoff_m": 0.12, "use_hand_sphere": False}
+    # The variant's tables overlay the scenario's built configs: its fields, nothing else.
+    assert out.perception == dataclasses.replace(spec.perception, hand_sphere=False)
+    assert out.controller == dataclasses.replace(
+        spec.controller, standoff_m=0.12, use_hand_sphere=False
+    )
     for f in ("scene", "human", "depth_noise", "skeleton_noise", "faults", "time_limit_s"):
         assert getattr(out, f) == getattr(spec, f), f
     # The variant's value wins over the scenario's own entry.
-    assert apply_variant(spec, "open_loop").controller["open_loop"] is True
+    assert apply_variant(spec, "open_loop").controller.open_loop is True
 
 
 def test_episode_builds_the_variants_configs() -> None:
