@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from jarvis_mj.errors import ConfigError
+from jarvis_mj.window import PixelWindow, checked_window
 from perception import Box, CameraIntrinsics, DepthFrame
 from planner import RobotNames
 from planner.ik import gripper_linkage_table
@@ -323,7 +324,7 @@ class SelfFilter:
         self,
         frame: DepthFrame,
         q_measured: np.ndarray,
-        window: tuple[int, int, int, int] | None,
+        window: PixelWindow | None,
         aoi: Box | None = None,
     ) -> np.ndarray | None:
         """The (H, W) bool self mask of ``frame`` inside ``window`` (row0, row1, col0, col1),
@@ -334,7 +335,7 @@ class SelfFilter:
         if window is None:
             return None
         h, w = frame.depth_m.shape
-        window = _checked_window(window, h, w)
+        window = checked_window(window, h, w)
         body = self.body
         body.pose(q_measured)
         which = None
@@ -351,7 +352,7 @@ class SelfFilter:
 def mask_from_primitives(
     frame: DepthFrame,
     prims: Primitives,
-    window: tuple[int, int, int, int],
+    window: PixelWindow,
     aoi: Box | None = None,
     stats: SelfFilter | None = None,
 ) -> np.ndarray | None:
@@ -362,7 +363,7 @@ def mask_from_primitives(
         raise ConfigError(f"frame must be a DepthFrame; got {type(frame).__name__}")
     check_primitives(prims)
     h, w = frame.depth_m.shape
-    window = _checked_window(window, h, w)
+    window = checked_window(window, h, w)
     use = np.ones(len(prims), dtype=bool) if aoi is None else prims.near_box(aoi)
     if stats is not None:
         stats.last_primitives = int(use.sum())
@@ -408,7 +409,7 @@ def _sphere_rect(
 def _mask(
     frame: DepthFrame,
     p: Primitives,
-    window: tuple[int, int, int, int],
+    window: PixelWindow,
     aoi: Box | None = None,
 ) -> np.ndarray | None:
     """The mask kernel on a checked window and well-formed primitives: only the pixels that
@@ -446,19 +447,6 @@ def _mask(
         out,
     )
     return out
-
-
-def _checked_window(window: object, height: int, width: int) -> tuple[int, int, int, int]:
-    try:
-        r0, r1, c0, c1 = (int(v) for v in window)  # type: ignore[attr-defined]
-    except (TypeError, ValueError):
-        raise ConfigError(f"window must be (row0, row1, col0, col1); got {window!r}") from None
-    if not (0 <= r0 < r1 <= height and 0 <= c0 < c1 <= width):
-        raise ConfigError(
-            f"window must lie in the {height} x {width} image with row0 < row1, col0 < col1; "
-            f"got {window!r}"
-        )
-    return r0, r1, c0, c1
 
 
 @njit(cache=True, nogil=True)

@@ -19,6 +19,7 @@ import numpy as np
 from jarvis_mj.errors import ConfigError, RenderError
 from jarvis_mj.sim.body import model_handedness
 from jarvis_mj.sim.scene import SceneNames
+from jarvis_mj.window import checked_window
 from perception import CameraIntrinsics, DepthFrame, Skeleton
 from perception.checks import Range, check_ranges
 
@@ -198,7 +199,7 @@ class DepthCamera:
     def cast_clean(self, data: mujoco.MjData, window: tuple[int, int, int, int]) -> np.ndarray:
         """Noise-free z-depth [m] of the pixels in ``window`` (row0, row1, col0, col1) by ray
         casting: a (row1 - row0, col1 - col0) float32 array, 0 where a ray hits nothing."""
-        r0, r1, c0, c1 = _checked_window(window, self.height, self.width)
+        r0, r1, c0, c1 = checked_window(window, self.height, self.width)
         pose = world_from_optical(data, self._cam_id)
         dirs = self._rays_optical[r0:r1, c0:c1].reshape(-1, 3) @ pose[:3, :3].T
         n = dirs.shape[0]
@@ -300,7 +301,7 @@ class DepthCamera:
         else:
             depth = np.zeros((self.height, self.width), dtype=np.float32)
             if window is not None:
-                r0, r1, c0, c1 = _checked_window(window, self.height, self.width)
+                r0, r1, c0, c1 = checked_window(window, self.height, self.width)
                 part = self.cast_clean(data, (r0, r1, c0, c1))
                 if noisy:
                     assert self.noise is not None and rng is not None
@@ -317,19 +318,6 @@ class DepthCamera:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-
-def _checked_window(window: object, height: int, width: int) -> tuple[int, int, int, int]:
-    try:
-        r0, r1, c0, c1 = (int(v) for v in window)  # type: ignore[attr-defined]
-    except (TypeError, ValueError):
-        raise ConfigError(f"window must be (row0, row1, col0, col1); got {window!r}") from None
-    if not (0 <= r0 < r1 <= height and 0 <= c0 < c1 <= width):
-        raise ConfigError(
-            f"window must lie in the {height} x {width} image with row0 < row1, col0 < col1; "
-            f"got {window!r}"
-        )
-    return r0, r1, c0, c1
 
 
 def _depth_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
