@@ -70,17 +70,17 @@ def _perception(f: _Reader) -> list[str]:
             f(f"ours_{p}p99_ms"),
             f(f"open3d_{p}median_ms"),
             f(f"open3d_{p}p99_ms"),
-            f(f"speedup_{p}vs_open3d", 3),
+            f(f"speedup_{p}vs_open3d"),
         ]
         for p, label in sets
     ]
     accuracy = [
         [
             label,
-            f"{f(f'ours_{p}normal_err_deg', 3)} / {f(f'ours_{p}normal_err_p95_deg', 3)}",
-            f"{f(f'open3d_{p}normal_err_deg', 3)} / {f(f'open3d_{p}normal_err_p95_deg', 3)}",
-            f"{f(f'ours_{p}grasp_err_mm', 3)} / {f(f'ours_{p}grasp_err_p95_mm', 3)}",
-            f"{f(f'open3d_{p}grasp_err_mm', 3)} / {f(f'open3d_{p}grasp_err_p95_mm', 3)}",
+            f"{f(f'ours_{p}normal_err_deg')} / {f(f'ours_{p}normal_err_p95_deg')}",
+            f"{f(f'open3d_{p}normal_err_deg')} / {f(f'open3d_{p}normal_err_p95_deg')}",
+            f"{f(f'ours_{p}grasp_err_mm')} / {f(f'ours_{p}grasp_err_p95_mm')}",
+            f"{f(f'open3d_{p}grasp_err_mm')} / {f(f'open3d_{p}grasp_err_p95_mm')}",
         ]
         for p, label in sets
     ]
@@ -116,7 +116,7 @@ def _perception(f: _Reader) -> list[str]:
         "",
         f"{f('frames')} frames of `make_scene`, {f('hand_frames_per_distance')} hand frames per "
         f"camera distance; the process's first update (loading the compiled kernels) took "
-        f"{f('ours_first_update_s', 3)} s; Open3D {f('open3d_version')}.",
+        f"{f('ours_first_update_s')} s; Open3D {f('open3d_version')}.",
     ]
 
 
@@ -172,9 +172,9 @@ def _loop(f: _Reader) -> list[str]:
         "",
         *_table(["stage", *(f"{c} [ms]" for c in columns)], stages),
         "",
-        f"Full-render episode wall / window episode wall: {f('window_speedup_vs_full', 3)} x; "
+        f"Full-render episode wall / window episode wall: {f('window_speedup_vs_full')} x; "
         f"2 Ray workers on a local instance, start-up included: "
-        f"{f('ray2_episodes_per_s', 3)} episodes/s.",
+        f"{f('ray2_episodes_per_s')} episodes/s.",
     ]
 
 
@@ -207,7 +207,7 @@ def _self_filter(f: _Reader) -> list[str]:
             f(f"{m}_median_ms"),
             f(f"{m}_p99_ms"),
             f(f"{m}_frames"),
-            f(f"{m}_masked_fraction", 3),
+            f(f"{m}_masked_fraction"),
             f(f"{m}_check_first_ms"),
             f(f"{m}_check_rays_first"),
             f(f"{m}_recheck_median_ms"),

@@ -1,4 +1,4 @@
-"""Regenerate the benchmark tables of docs/benchmark.md and the README from a real run.
+"""Regenerate the benchmark tables of docs/benchmark.md and docs/figures.md from a real run.
 
     python scripts/update_benchmark.py [--split standard] [--resume] [--skip-run]
 
@@ -6,7 +6,7 @@ Runs ``jarvis-mj benchmark --split SPLIT`` with every built-in variant into out/
 (``--resume`` goes on from an interrupted run; ``--skip-run`` only re-reads a finished one),
 then writes its tables between ``<!-- benchmark:begin -->`` / ``<!-- benchmark:end -->`` in
 docs/benchmark.md and the departures table (each variant's success against ``ours``, Fisher's
-test) between ``<!-- departures:begin -->`` / ``<!-- departures:end -->`` in README.md.
+test) between ``<!-- departures:begin -->`` / ``<!-- departures:end -->`` in docs/figures.md.
 Nothing is typed by hand; an incomplete run leaves both files unchanged.
 """
 
@@ -38,7 +38,7 @@ def departures_table(summary: dict) -> str:
     rows = [
         f"Split `{split['name']}` ({len(split['scenarios'])} scenarios x {split['episodes']} "
         f"seeds = {ours['n']} episodes per variant; `jarvis-mj benchmark`, "
-        "[docs/benchmark.md](docs/benchmark.md) has every column):",
+        "[benchmark.md](benchmark.md) has every column):",
         "",
         "| variant | departure undone | success | 95% CI | vs ours | p (Fisher) | hand contact "
         "| timeout | worst clearance [mm] |",
@@ -79,8 +79,8 @@ def main() -> None:
     md = (out / "benchmark.md").read_text()
     body = md.split("\n", 1)[1].lstrip("\n")  # without its title
     _replace(ROOT / "docs" / "benchmark.md", "benchmark", body)
-    _replace(ROOT / "README.md", "departures", departures_table(summary))
-    print("docs/benchmark.md and README.md updated from", out)
+    _replace(ROOT / "docs" / "figures.md", "departures", departures_table(summary))
+    print("docs/benchmark.md and docs/figures.md updated from", out)
 
 
 if __name__ == "__main__":
