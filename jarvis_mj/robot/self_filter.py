@@ -4,10 +4,11 @@ self-filter that masks its own pixels out of each depth frame.
 A real robot knows its kinematic model, its joint encoders and (it believes) where its camera
 is. :class:`RobotBody` holds the robot's own model (the planning model, or any model built from
 the same Menagerie UR5e + 2F-85) and poses it at the measured joints; the geoms a depth sensor
-sees (collision geometry) become :class:`Primitives`: spheres, capsules, cylinders and boxes
-(a mesh by its bounding box), each inflated by a margin. :class:`SelfFilter` deprojects the
-measured depth of a pixel window with the calibration the robot believes and marks the pixels
-whose point lies inside an inflated primitive: an (H, W) bool mask, the ``self_mask`` of
+sees (collision geometry) become :class:`~jarvis_mj.robot.primitives.Primitives`: spheres,
+capsules, cylinders and boxes (a mesh by its bounding box), each inflated by a margin.
+:class:`SelfFilter` deprojects the measured depth of a pixel window with the calibration the
+robot believes and marks the pixels whose point lies inside an inflated primitive (the compiled
+loop: :mod:`jarvis_mj.robot._self_filter_kernels`): an (H, W) bool mask, the ``self_mask`` of
 :meth:`perception.Perceiver.update`. Nothing here reads the physics world: not the simulator's
 record of which geom a ray hit, not the true camera pose (what ROS's robot_self_filter does with
 a point cloud, done on the pixels perception reads).
@@ -18,13 +19,19 @@ from __future__ import annotations
 import copy
 import hashlib
 import math
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from numba import njit
 
 from jarvis_mj.errors import ConfigError
+from jarvis_mj.robot._self_filter_kernels import mask_window
+from jarvis_mj.robot.primitives import (
+    _KIND_CODE,
+    PRIMITIVE_KINDS,
+    Primitives,
+    _trusted_primitives,
+    check_primitives,
+)
 from jarvis_mj.window import PixelWindow, checked_window
 from perception import Box, CameraIntrinsics, DepthFrame
 from planner import RobotNames
@@ -41,87 +48,9 @@ __all__ = [
 
 CAMERA_GEOM_GROUPS = (0, 1, 3)
 """Geom groups a depth sensor sees (``jarvis_mj.sim.sensors.DepthCamera``): collision geometry."""
-PRIMITIVE_KINDS = ("sphere", "capsule", "cylinder", "box")
-_KIND_CODE = {name: i for i, name in enumerate(PRIMITIVE_KINDS)}
 DEFAULT_MARGIN_M = 0.015
 """Inflation of every primitive [m]: depth noise at 1.5 m (3 mm sigma, 2 mm steps) and the
 joint encoders' and calibration's residual errors."""
-
-
-@dataclass(frozen=True, eq=False)
-class Primitives:
-    """Robot geometry in world, one row per primitive.
-
-    Attributes:
-        kind: (K,) int32 codes into :data:`PRIMITIVE_KINDS`.
-        center: (K, 3) centre in world [m].
-        rotation: (K, 3, 3) primitive frame in world (columns are its axes).
-        size: (K, 3) sphere (r, -, -), capsule/cylinder (r, half-length, -), box (half x, y, z)
-            [m], already inflated by ``margin_m``.
-        radius: (K,) bounding-sphere radius [m] (inflated).
-        geom: (K,) int geom ids in the robot's model (for diagnostics).
-        margin_m: the inflation [m].
-    """
-
-    kind: np.ndarray
-    center: np.ndarray
-    rotation: np.ndarray
-    size: np.ndarray
-    radius: np.ndarray
-    geom: np.ndarray
-    margin_m: float
-
-    def __post_init__(self) -> None:
-        check_primitives(self)
-
-    def __len__(self) -> int:
-        return int(self.kind.shape[0])
-
-    def near_box(self, box: Box) -> np.ndarray:
-        """(K,) bool: the primitives whose bounding sphere meets the axis-aligned ``box``."""
-        gap = np.maximum(np.abs(self.center - box.center) - box.half_size, 0.0)
-        return np.einsum("ij,ij->i", gap, gap) <= self.radius**2
-
-
-def check_primitives(p: object) -> None:
-    """Raise ConfigError naming the field unless ``p`` is a well-formed :class:`Primitives`."""
-    if not isinstance(p, Primitives):
-        raise ConfigError(f"primitives must be a Primitives; got {type(p).__name__}")
-    kind = p.kind
-    if not isinstance(kind, np.ndarray) or kind.ndim != 1 or kind.dtype != np.int32:
-        raise ConfigError(
-            f"primitives.kind must be a (K,) int32 array; got "
-            f"{getattr(kind, 'shape', None)} {getattr(kind, 'dtype', type(kind).__name__)}"
-        )
-    k = kind.shape[0]
-    if k and (kind.min() < 0 or kind.max() >= len(PRIMITIVE_KINDS)):
-        raise ConfigError(
-            f"primitives.kind must hold codes 0..{len(PRIMITIVE_KINDS) - 1} "
-            f"({', '.join(PRIMITIVE_KINDS)}); got {sorted(set(kind.tolist()))}"
-        )
-    for name, shape in (
-        ("center", (k, 3)),
-        ("rotation", (k, 3, 3)),
-        ("size", (k, 3)),
-        ("radius", (k,)),
-    ):
-        arr = getattr(p, name)
-        if not (
-            isinstance(arr, np.ndarray)
-            and arr.dtype == np.float64
-            and arr.shape == shape
-            and bool(np.all(np.isfinite(arr)))
-        ):
-            raise ConfigError(
-                f"primitives.{name} must be a finite {shape} float64 array (K = {k} "
-                f"primitives); got {getattr(arr, 'shape', None)} "
-                f"{getattr(arr, 'dtype', type(arr).__name__)}"
-            )
-    if k and (p.size.min() < 0 or p.radius.min() < 0):
-        raise ConfigError("primitives.size and primitives.radius must be >= 0 [m]")
-    margin = p.margin_m
-    if isinstance(margin, bool) or not isinstance(margin, int | float) or not 0 <= margin < 0.2:
-        raise ConfigError(f"primitives.margin_m must be a number in [0, 0.2) [m]; got {margin!r}")
 
 
 class RobotBody:
@@ -240,15 +169,6 @@ class RobotBody:
             geom=g.copy(),
             margin_m=float(margin_m),
         )
-
-
-def _trusted_primitives(**fields: object) -> Primitives:
-    """A :class:`Primitives` built here from the model (well-formed by construction): the
-    per-frame path skips the input check."""
-    p = object.__new__(Primitives)
-    for k, v in fields.items():
-        object.__setattr__(p, k, v)
-    return p
 
 
 _SUPPORTED = {
@@ -429,7 +349,7 @@ def _mask(
         lo, hi = aoi.center - aoi.half_size, aoi.center + aoi.half_size
     k: CameraIntrinsics = frame.intrinsics
     out = np.zeros(frame.depth_m.shape, dtype=np.bool_)
-    _mask_window(
+    mask_window(
         frame.depth_m,
         r0,
         r1,
@@ -447,46 +367,3 @@ def _mask(
         out,
     )
     return out
-
-
-@njit(cache=True, nogil=True)
-def _mask_window(depth, r0, r1, c0, c1, intr, wfc, kind, center, rot, size, radius, lo, hi, out):  # type: ignore[no-untyped-def]
-    fx, fy, cx, cy = intr[0], intr[1], intr[2], intr[3]
-    n = kind.shape[0]
-    for r in range(r0, r1):
-        for c in range(c0, c1):
-            z = depth[r, c]
-            if not (z > 0.0) or math.isinf(z):
-                continue
-            xc = (c - cx) / fx * z
-            yc = (r - cy) / fy * z
-            px = wfc[0, 0] * xc + wfc[0, 1] * yc + wfc[0, 2] * z + wfc[0, 3]
-            py = wfc[1, 0] * xc + wfc[1, 1] * yc + wfc[1, 2] * z + wfc[1, 3]
-            pz = wfc[2, 0] * xc + wfc[2, 1] * yc + wfc[2, 2] * z + wfc[2, 3]
-            if not (lo[0] <= px <= hi[0] and lo[1] <= py <= hi[1] and lo[2] <= pz <= hi[2]):
-                continue
-            for i in range(n):
-                dx = px - center[i, 0]
-                dy = py - center[i, 1]
-                dz = pz - center[i, 2]
-                rb = radius[i]
-                if dx * dx + dy * dy + dz * dz > rb * rb:
-                    continue
-                lx = rot[i, 0, 0] * dx + rot[i, 1, 0] * dy + rot[i, 2, 0] * dz
-                ly = rot[i, 0, 1] * dx + rot[i, 1, 1] * dy + rot[i, 2, 1] * dz
-                lz = rot[i, 0, 2] * dx + rot[i, 1, 2] * dy + rot[i, 2, 2] * dz
-                k = kind[i]
-                s0, s1, s2 = size[i, 0], size[i, 1], size[i, 2]
-                inside = False
-                if k == 0:
-                    inside = lx * lx + ly * ly + lz * lz <= s0 * s0
-                elif k == 1:
-                    zc = min(max(lz, -s1), s1) - lz
-                    inside = lx * lx + ly * ly + zc * zc <= s0 * s0
-                elif k == 2:
-                    inside = lx * lx + ly * ly <= s0 * s0 and abs(lz) <= s1
-                else:
-                    inside = abs(lx) <= s0 and abs(ly) <= s1 and abs(lz) <= s2
-                if inside:
-                    out[r, c] = True
-                    break
