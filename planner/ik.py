@@ -6,12 +6,11 @@ ready pose, ConfigurationLimit, VelocityLimit (arm joints), CollisionAvoidanceLi
 forearm … finger pads vs the perceived forearm/hand, and vs the bench). The 2F-85's eight
 joints are not IK variables: a ``DofFreezingTask`` passed as an equality constraint holds
 their velocity at exactly zero; their positions follow the measured driver joint through a
-table of the gripper linkage (:func:`gripper_linkage_table`).
+table of the gripper linkage (:func:`planner.gripper.gripper_linkage_table`).
 """
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -21,6 +20,7 @@ import mujoco
 import numpy as np
 
 from planner.config import ControllerConfig
+from planner.gripper import gripper_linkage_table
 from planner.rotations import angle_between, slerp
 
 __all__ = [
@@ -28,7 +28,6 @@ __all__ = [
     "LOOKAHEAD_STEPS",
     "ArmIK",
     "DynamicCollisionLimit",
-    "gripper_linkage_table",
 ]
 
 LOOKAHEAD_STEPS = 2.0  # the FrameTask target lies this many capped steps ahead
@@ -83,44 +82,6 @@ class DynamicCollisionLimit(mink.CollisionAvoidanceLimit):
             bound = rb[others] + margin
             keep.append(idx[(excess * excess).sum(axis=1) <= bound * bound])
         return np.concatenate(keep) if keep else np.zeros(0, dtype=int)
-
-
-def gripper_linkage_table(
-    model: mujoco.MjModel,
-    gripper_joints: Sequence[int],
-    driver_joint: int,
-    actuator: int,
-    ctrl_range: tuple[float, float] = (0.0, 255.0),
-    steps: int = 900,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Driver angle → all gripper joint angles, from a slow quasi-static close of the model.
-
-    Runs the robot's own (planning) model with gravity off, the arm pinned, and the gripper
-    actuator ramped from open to closed; the linkage's equality constraints settle the
-    passive joints. Returns (driver samples (n,) [rad], increasing; joint angles (n, k) [rad])
-    with k = ``len(gripper_joints)``, clipped to the joint ranges.
-    """
-    m = copy.deepcopy(model)
-    m.opt.gravity[:] = 0.0
-    d = mujoco.MjData(m)
-    adr = np.array([m.jnt_qposadr[j] for j in gripper_joints])
-    drv = int(m.jnt_qposadr[driver_joint])
-    rows, drivers = [], []
-    for k in range(steps + 200):
-        frac = min(1.0, k / steps)
-        d.ctrl[actuator] = ctrl_range[0] + frac * (ctrl_range[1] - ctrl_range[0])
-        mujoco.mj_step(m, d)
-        if k % 10 == 0:
-            drivers.append(float(d.qpos[drv]))
-            rows.append(d.qpos[adr].copy())
-    driver_arr, rows_arr = np.array(drivers), np.array(rows)
-    order = np.argsort(driver_arr, kind="stable")
-    driver_arr, rows_arr = driver_arr[order], rows_arr[order]
-    _, unique = np.unique(np.round(driver_arr, 5), return_index=True)
-    driver_arr, rows_arr = driver_arr[unique], rows_arr[unique]
-    lo = np.array([m.jnt_range[j, 0] for j in gripper_joints])
-    hi = np.array([m.jnt_range[j, 1] for j in gripper_joints])
-    return driver_arr, np.clip(rows_arr, lo, hi)
 
 
 class ArmIK:

@@ -35,7 +35,7 @@ from jarvis_mj.robot.primitives import (
 from jarvis_mj.window import PixelWindow, checked_window
 from perception import Box, CameraIntrinsics, DepthFrame
 from planner import RobotNames
-from planner.ik import gripper_linkage_table
+from planner.gripper import gripper_linkage_table
 
 __all__ = [
     "CAMERA_GEOM_GROUPS",
