@@ -21,6 +21,7 @@ from jarvis_mj.errors import ConfigError
 from jarvis_mj.sim.body import model_posture
 from jarvis_mj.sim.scene import SceneNames
 from perception.checks import Range, check_ranges, check_vector
+from planner.dls import dls_step
 
 __all__ = [
     "CHEST_POSE",
@@ -416,8 +417,7 @@ class HumanScript:
         mujoco.mj_comPos(self.model, data)
         jacp = np.zeros((3, self.model.nv))
         mujoco.mj_jacSite(self.model, data, jacp, None, self.model.site(self.names.hand_site).id)
-        jac = jacp[:, dadr]
-        return jac.T @ np.linalg.solve(jac @ jac.T + 1e-6 * np.eye(3), delta)
+        return dls_step(jacp[:, dadr], delta, 1e-3)
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -458,8 +458,7 @@ class HumanScript:
         jacp = np.zeros((3, self.model.nv))
         site = self.model.site(self.names.hand_site).id
         mujoco.mj_jacSite(self.model, scratch, jacp, None, site)
-        jac = jacp[:, dadr]
-        self._yank_dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-6 * np.eye(3), delta)
+        self._yank_dq = dls_step(jacp[:, dadr], delta, 1e-3)
         self._yank_start_s, self._yank_duration_s = float(t), float(duration_s)
 
     def force_withdraw(self) -> bool:
