@@ -4,7 +4,7 @@ The perceived forearm and hand are placed next to the arm (the nominal offer, wi
 points as perception gives them: a 100 x 80 mm board sampled every 4 mm; the AoI's points: the
 board and 600 points on the hand's upper half), and the controller runs the approach and grasp on the planning model kinematically (its command fed back as the
 measured state), restarting from the ready pose every 300 steps. The same run is made with
-the grasp set (``ControllerConfig.grasp_set``) on (the default: ``step_*``) and off
+the grasp set (``ControllerConfig.grasp_set.enabled``) on (the default: ``step_*``) and off
 (``no_grasp_set_step_*``); ``grasp_set_search_*`` is the wall time of one scoring of the set
 (the cycles that score it are inside ``step_*`` too).
 Writes ``bench/results/planner.json``.
@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 
 from jarvis_mj.sim.scene import SceneConfig, build_planning_model  # noqa: E402
 from perception import Capsule, GraspFrame, PerceptionResult, Skeleton, Sphere, Status  # noqa: E402
-from planner import ControllerConfig, HandoffController  # noqa: E402
+from planner import ControllerConfig, GraspSetConfig, HandoffController  # noqa: E402
 
 STEPS = 3000
 
@@ -100,7 +100,7 @@ def _run(config: ControllerConfig) -> tuple[np.ndarray, int, list[float]]:
 
 
 def main() -> dict[str, object]:
-    off, _, _ = _run(ControllerConfig(grasp_set=False))
+    off, _, _ = _run(ControllerConfig(grasp_set=GraspSetConfig(enabled=False)))
     arr, active, searches = _run(ControllerConfig())
     s = np.array(searches) if searches else np.zeros(1)
     out: dict[str, object] = {

@@ -4,6 +4,7 @@ RETREAT → HOLD, with BACK_OFF) as a table of transitions (``planner.transition
 
 from planner.config import ControllerConfig
 from planner.controller import HandoffController
+from planner.dls import dls_step
 from planner.errors import PlannerError
 from planner.grasp_pose import (
     GripperAxes,
@@ -12,8 +13,10 @@ from planner.grasp_pose import (
     pregrasp_position,
     tcp_rotation,
 )
+from planner.grasp_set import GraspSetConfig
+from planner.gripper import gripper_linkage_table
 from planner.handoff import Cycle, HandoffMachine
-from planner.ik import ArmIK, DynamicCollisionLimit, gripper_linkage_table
+from planner.ik import ArmIK, DynamicCollisionLimit
 from planner.names import RobotNames
 from planner.obstacles import ObstacleSet, robot_collision_geoms
 from planner.speed import tcp_speed_cap
@@ -28,6 +31,7 @@ __all__ = [
     "ControllerConfig",
     "Cycle",
     "DynamicCollisionLimit",
+    "GraspSetConfig",
     "GraspTargetFilter",
     "GripperAxes",
     "HandoffController",
@@ -38,6 +42,7 @@ __all__ = [
     "Reason",
     "RobotNames",
     "Transition",
+    "dls_step",
     "grasp_tcp_pose",
     "gripper_axes",
     "gripper_linkage_table",

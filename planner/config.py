@@ -1,14 +1,18 @@
-"""Configuration of the handoff controller: one keyword-only frozen dataclass."""
+"""Configuration of the handoff controller: one keyword-only frozen dataclass, with sections."""
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import ClassVar
 
 import qpsolvers
 
 from perception.checks import Range, check_ranges, check_vector
 from planner.errors import PlannerError
+from planner.grasp_set.config import GraspSetConfig
 
 __all__ = ["ControllerConfig"]
 
@@ -63,19 +67,6 @@ _RANGES: dict[str, Range] = {
     "gripper_open_ctrl": Range(0.0, 255.0),
     "gripper_closed_ctrl": Range(0.0, 255.0),
     "max_retries": Range(0, 100, integer=True),
-    "grasp_set_max_angle_deg": Range(0.0, 60.0),
-    "grasp_set_angles": Range(1, 15, integer=True),
-    "grasp_set_offsets": Range(1, 9, integer=True),
-    "grasp_set_edge_fraction": Range(0.0, 1.0),
-    "grasp_set_pad_half_width_m": Range(0.002, 0.03),
-    "grasp_set_person_margin_m": Range(0.0, 0.1),
-    "grasp_set_reach_tolerance_m": Range(1e-4, 0.05),
-    "grasp_set_switch_margin": Range(0.0, 10.0),
-    "grasp_set_recheck_s": Range(0.0, 10.0),
-    "grasp_set_max_evaluations": Range(0, 200, integer=True),
-    "grasp_set_edge_window_s": Range(0.0, 5.0),
-    "grasp_set_max_evaluations_blocked": Range(0, 200, integer=True),
-    "grasp_set_min_insertion_depth_m": Range(0.0, 0.05),
 }
 
 
@@ -160,76 +151,36 @@ class ControllerConfig:
             perception result of the cycle the approach starts stands for every result until
             the grasp ends (APPROACH, GRASP, CLOSE): the grasp and the forearm are perceived
             once and the arm moves to them without looking again. Off: closed loop.
-        grasp_set: aim at a member of the grasp set (:mod:`planner.grasp_set`) computed on the
-            perceived board, not at perception's single grasp frame. Off, perception's frame
-            is used as it is and no member is ever switched.
-        grasp_set_max_angle_deg: the approach direction may turn this far either way in the
-            board plane from perception's grasp z [deg] (at most 60: the gripper stays on the
-            robot's side of the board, never the person's).
-        grasp_set_angles: how many approach angles span ``±grasp_set_max_angle_deg`` (1: only
-            perception's direction).
-        grasp_set_offsets: how many positions along the edge (1: only its middle).
-        grasp_set_edge_fraction: the positions span this fraction of the edge's usable
-            half-length either side of its middle (0..1).
-        grasp_set_flip: include the 2F-85's 180° turn about its approach axis (fingers
-            swapped) as members (off: the turn nearer the current wrist is always taken).
-        grasp_set_pad_half_width_m: half the finger pad's width [m]: a member is a valid pinch
-            only where the board spans the whole pad width at the edge.
-        grasp_set_person_margin_m: members whose pre-grasp (where the approach ends, the
-            gripper facing the edge) brings the robot nearer the perceived forearm/hand than
-            this are out [m]; at the grasp itself the fingers straddle the board next to the
-            hand: members whose grasp pose leaves the robot within
-            ``contact_min_distance_m`` (+5 mm) of the person are ranked after every other
-            (the collision limit would stop the straight-in short of them).
-        grasp_set_reach_tolerance_m: members the scoring IK cannot reach within this
-            (position + 0.1 m/rad · angle) are out [m].
-        grasp_set_switch_margin: hysteresis: another member replaces the chosen one only if
-            its cost is lower by this much (the costs are dimensionless, about 0..3).
-        grasp_set_recheck_s: the set is scored again this often while the target is not
-            latched [s] (0: every cycle).
-        grasp_set_max_evaluations: at most this many members (nominal first; of each pinch
-            the flip nearer the current wrist, its twin only if that one is out) are scored
-            per search (0: none: the nominal member is kept).
-        grasp_set_edge_window_s: the chosen member's edge is the outermost one seen in this
-            window [s]: perception's segmentation of a steeply tilted board drops its part
-            nearest the robot on some frames, and the board does not shrink (0: this frame's).
-        grasp_set_max_evaluations_blocked: when none of the first
-            ``grasp_set_max_evaluations`` scored members is in (every one blocked by the
-            hand, unreachable or near the person), the search goes on through the set up to
-            this many evaluations (below ``grasp_set_max_evaluations``: no extension). Around
-            a steep small board the pinches nearest perception's grasp (angle 0 and ±15°)
-            leave the open fingers within 15 mm of the perceived hand while those turned
-            further (±30°) clear it: with 8, ``steep`` seeds 1002 and 1027 waited all
-            episode with every scored member blocked; with 24 both succeed. Typical offers
-            stop at 8 (the cost of the search is unchanged there).
-        grasp_set_min_insertion_depth_m: a member blocked at ``insertion_depth_m`` (the open
-            fingers within ``contact_min_distance_m`` + 5 mm of the perceived hand) is
-            scored again with the TCP only this far past the edge [m]; if that clears the
-            hand it is in, ranked after the members at full depth of the same cost, and the
-            controller inserts it only so far. 12 mm: the fingertip pad (the Menagerie
-            2F-85's outer pad box, 18.8 mm along the approach, reaching 4.4 mm beyond the
-            pinch site) lies 16 of its 19 mm on the board (at 20 mm all of it, and 6 mm of the
-            inner pad). A small board held near its edge left every member blocked by a
-            few millimetres (``steep`` seeds 1027 and 5013 waited all episode). The shallow
-            pinch must also keep ``contact_min_distance_m`` from the perceived hand with the
-            gripper closed (:meth:`planner.grasp_set.GraspSetSearch.score`): beside the hand
-            the closing pads reach where the person's fingers lie under the board, unseen
-            (without that check a pad closed on a finger in ``withdraw`` seed 1014; with it
-            for every member, not only the shallow ones, 8 more ``steep`` seeds of 120 waited
-            blocked: the 6 cm hand sphere is larger than the hand). At or above
-            ``insertion_depth_m``: no such fallback.
-        grasp_set_wrist_branch: a member whose pre-grasp the scoring IK cannot reach from the
-            current arm angles is scored again from the UR5e's other wrist branch
-            (:func:`planner.grasp_set.wrist_flipped`); if it is in reach there the controller
-            first moves the arm onto that branch in joint space (mink, posture task only,
-            with the collision limits), then approaches. A high edge approached from above
-            left every member out of reach from the ready pose (``steep`` seeds 5029, 5030,
-            7039 waited all episode; with it all three succeed). Off by default: a member on
-            the other branch makes an offer available while the board is still on its way in,
-            which moved the approach's timing in the regression batch, where ``drift`` seed
-            1007 then closed a pad on the thumb (a latent weakness of the drift, not of the
-            move; not yet fixed) and ``withdraw`` seed 1012 on a finger.
+        grasp_set: the grasp set (:mod:`planner.grasp_set`): aim at a member of it computed on
+            the perceived board, not at perception's single grasp frame
+            (``grasp_set.enabled``), which members, how they are scored and chosen: a section,
+            :class:`~planner.grasp_set.GraspSetConfig`, whose own docstring holds its fields.
+
+    ``MOVED_FIELDS`` maps each flat name these fields had before they moved into a section
+    (``grasp_set_max_angle_deg``) to its place now (``grasp_set.max_angle_deg``).
     """
+
+    # Old flat field name -> its dotted path in a section (the TOML loader reads old names).
+    MOVED_FIELDS: ClassVar[Mapping[str, str]] = MappingProxyType(
+        {
+            "grasp_set": "grasp_set.enabled",
+            "grasp_set_max_angle_deg": "grasp_set.max_angle_deg",
+            "grasp_set_angles": "grasp_set.angles",
+            "grasp_set_offsets": "grasp_set.offsets",
+            "grasp_set_edge_fraction": "grasp_set.edge_fraction",
+            "grasp_set_flip": "grasp_set.flip",
+            "grasp_set_pad_half_width_m": "grasp_set.pad_half_width_m",
+            "grasp_set_person_margin_m": "grasp_set.person_margin_m",
+            "grasp_set_reach_tolerance_m": "grasp_set.reach_tolerance_m",
+            "grasp_set_switch_margin": "grasp_set.switch_margin",
+            "grasp_set_recheck_s": "grasp_set.recheck_s",
+            "grasp_set_max_evaluations": "grasp_set.max_evaluations",
+            "grasp_set_edge_window_s": "grasp_set.edge_window_s",
+            "grasp_set_max_evaluations_blocked": "grasp_set.max_evaluations_blocked",
+            "grasp_set_min_insertion_depth_m": "grasp_set.min_insertion_depth_m",
+            "grasp_set_wrist_branch": "grasp_set.wrist_branch",
+        }
+    )
 
     solver: str = "daqp"
     control_rate_hz: float = 100.0
@@ -284,22 +235,7 @@ class ControllerConfig:
     gripper_closed_ctrl: float = 255.0
     use_hand_sphere: bool = True
     open_loop: bool = False
-    grasp_set: bool = True
-    grasp_set_max_angle_deg: float = 30.0
-    grasp_set_angles: int = 5
-    grasp_set_offsets: int = 3
-    grasp_set_edge_fraction: float = 0.5
-    grasp_set_flip: bool = True
-    grasp_set_pad_half_width_m: float = 0.011
-    grasp_set_person_margin_m: float = 0.03
-    grasp_set_reach_tolerance_m: float = 0.005
-    grasp_set_switch_margin: float = 0.2
-    grasp_set_recheck_s: float = 0.25
-    grasp_set_max_evaluations: int = 8
-    grasp_set_edge_window_s: float = 0.5
-    grasp_set_max_evaluations_blocked: int = 24
-    grasp_set_min_insertion_depth_m: float = 0.012
-    grasp_set_wrist_branch: bool = False
+    grasp_set: GraspSetConfig = field(default_factory=GraspSetConfig)
 
     def __post_init__(self) -> None:
         available = tuple(qpsolvers.available_solvers)
@@ -308,13 +244,9 @@ class ControllerConfig:
         check_ranges(self, _RANGES, PlannerError)
         for name in ("hold_position_m", "ready_position_m"):
             object.__setattr__(self, name, check_vector(name, getattr(self, name), 3, PlannerError))
-        for name in (
-            "use_hand_sphere",
-            "open_loop",
-            "grasp_set",
-            "grasp_set_flip",
-            "grasp_set_wrist_branch",
-        ):
+        if not isinstance(self.grasp_set, GraspSetConfig):
+            raise PlannerError(f"grasp_set must be a GraspSetConfig; got {self.grasp_set!r}")
+        for name in ("use_hand_sphere", "open_loop"):
             if not isinstance(getattr(self, name), bool):
                 raise PlannerError(f"{name} must be a bool; got {getattr(self, name)!r}")
         if self.near_human_tcp_speed_m_s > self.max_tcp_speed_m_s:

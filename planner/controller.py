@@ -123,7 +123,7 @@ class HandoffController:
         self.ik.set_posture(self.ready_q)
         self.machine = HandoffMachine(cfg, self.axes, self.ready_rotation)
         self.grasp_set: GraspChooser | None = None
-        if cfg.grasp_set:
+        if cfg.grasp_set.enabled:
             ik = self.ik
             search = GraspSetSearch(
                 model,
@@ -346,7 +346,7 @@ class HandoffController:
         """This cycle's perception with its grasp replaced by the chosen member of the grasp
         set on the perceived board (unchanged without a grasp set or a valid pinch).
 
-        The set is scored again (every ``grasp_set_recheck_s``) only before the approach;
+        The set is scored again (every ``grasp_set.recheck_s``) only before the approach;
         during it the member changes only when the arm stalls on it. Once the target is
         latched, no grasp is offered (the gripper hides the member's edge).
         """

@@ -16,17 +16,24 @@ from handoff_sim import NOMINAL_GRASP, NOMINAL_Z, grasp_rotation, make_controlle
 from perception import GraspFrame, PerceptionResult, Sphere
 from planner import ControllerConfig, PlannerError
 from planner.grasp_pose import GripperAxes, grasp_tcp_pose
-from planner.grasp_set import BoardEdges, GraspChooser, GraspMember, MemberScore, members_of
+from planner.grasp_set import (
+    BoardEdges,
+    GraspChooser,
+    GraspMember,
+    GraspSetConfig,
+    MemberScore,
+    members_of,
+)
 from planner.handoff import Cycle, HandoffMachine
 from planner.rotations import angle_between
 from planner.types import Phase, Reason
 
 AXES = GripperAxes(closing=1, approach=2, approach_sign=1.0)  # the 2F-85's pinch site
 CFG = ControllerConfig()
-PAD_W = CFG.grasp_set_pad_half_width_m
+PAD_W = CFG.grasp_set.pad_half_width_m
 DEPTH = CFG.insertion_depth_m
 SPACING_M = 0.003
-SHALLOW = CFG.grasp_set_min_insertion_depth_m  # the shallow pinch beside the hand
+SHALLOW = CFG.grasp_set.min_insertion_depth_m  # the shallow pinch beside the hand
 
 
 def _inside(shape: str, a: np.ndarray, b: np.ndarray, half_l: float, half_w: float) -> np.ndarray:
@@ -80,7 +87,7 @@ def test_every_member_is_a_valid_pinch_of_the_edge(shape: str, tilt: float, yaw:
     edges = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH)
     normal, z0 = grasp.rotation[:, 0], grasp.rotation[:, 2]
     members = members_of(CFG)
-    assert len(members) == CFG.grasp_set_angles * CFG.grasp_set_offsets * 2
+    assert len(members) == CFG.grasp_set.angles * CFG.grasp_set.offsets * 2
     valid = 0
     for m in members:
         f = edges.frame(m)
@@ -101,7 +108,7 @@ def test_every_member_is_a_valid_pinch_of_the_edge(shape: str, tilt: float, yaw:
         # The approach lies in the board plane, turned at most the set's angle from the
         # perceived one, so it never comes from the person's side.
         assert abs(z @ normal) < 1e-9
-        assert z @ z0 >= math.cos(math.radians(CFG.grasp_set_max_angle_deg)) - 1e-9
+        assert z @ z0 >= math.cos(math.radians(CFG.grasp_set.max_angle_deg)) - 1e-9
         # The grasp point is on the board's edge: on the board, with no board beyond it.
         assert on_board(f.position - 0.004 * z)[0]
         assert not on_board(f.position + 0.008 * z)[0]
@@ -160,13 +167,15 @@ def test_the_member_does_not_follow_perceptions_jumps_along_the_edge() -> None:
 
 
 def test_config_checks() -> None:
-    with pytest.raises(PlannerError, match="grasp_set_max_angle_deg"):
-        ControllerConfig(grasp_set_max_angle_deg=75.0)
-    with pytest.raises(PlannerError, match="grasp_set_angles"):
-        ControllerConfig(grasp_set_angles=2.5)  # type: ignore[arg-type]
-    with pytest.raises(PlannerError, match="grasp_set_flip must be a bool"):
-        ControllerConfig(grasp_set_flip=1)  # type: ignore[arg-type]
-    single = ControllerConfig(grasp_set_angles=1, grasp_set_offsets=1, grasp_set_flip=False)
+    with pytest.raises(PlannerError, match=r"^max_angle_deg"):
+        GraspSetConfig(max_angle_deg=75.0)
+    with pytest.raises(PlannerError, match=r"^angles"):
+        GraspSetConfig(angles=2.5)  # type: ignore[arg-type]
+    with pytest.raises(PlannerError, match=r"^flip must be a bool"):
+        GraspSetConfig(flip=1)  # type: ignore[arg-type]
+    with pytest.raises(PlannerError, match=r"^grasp_set must be a GraspSetConfig"):
+        ControllerConfig(grasp_set=True)  # type: ignore[arg-type]
+    single = ControllerConfig(grasp_set=GraspSetConfig(angles=1, offsets=1, flip=False))
     assert members_of(single) == (GraspMember(0.0, 0.0, 1),)
 
 
@@ -198,8 +207,8 @@ def test_choice_is_stable_and_clear_of_the_person(controller) -> None:
     assert scores and math.isfinite(scores[0].cost)
     for s in scores:
         if not s.excluded:
-            assert s.clearance_m >= CFG.grasp_set_person_margin_m
-            assert s.residual_m <= CFG.grasp_set_reach_tolerance_m
+            assert s.clearance_m >= CFG.grasp_set.person_margin_m
+            assert s.residual_m <= CFG.grasp_set.reach_tolerance_m
 
 
 class _TwoOthers:
@@ -265,7 +274,7 @@ def _jumping_offers(n: int) -> list[PerceptionResult]:
 def test_an_offer_whose_grasp_point_jumps_along_the_edge_is_taken_up(grasp_set: bool) -> None:
     """The WAIT bug: the settle test saw a still board as moving because perception's grasp
     point jumps along the edge; the grasp set's member sits on the board, not on that point."""
-    c = make_controller(ControllerConfig(grasp_set=grasp_set))
+    c = make_controller(ControllerConfig(grasp_set=GraspSetConfig(enabled=grasp_set)))
     c.reset(c.ready_q)
     q = np.r_[c.ready_q, 0.0]
     phases = set()
@@ -298,10 +307,10 @@ class _StubSearch:
 def test_search_goes_past_its_limit_only_while_every_member_is_out(
     clear_deg: float, n_scored: int | None
 ) -> None:
-    """With members in among the first ``grasp_set_max_evaluations`` the search stops there;
-    with all of them out it goes on (up to ``grasp_set_max_evaluations_blocked``) and takes
+    """With members in among the first ``grasp_set.max_evaluations`` the search stops there;
+    with all of them out it goes on (up to ``grasp_set.max_evaluations_blocked``) and takes
     the first member that is in (the ±30° pinches when the nearer ones are blocked)."""
-    cfg = ControllerConfig(grasp_set_max_evaluations=8, grasp_set_max_evaluations_blocked=24)
+    cfg = ControllerConfig(grasp_set=GraspSetConfig(max_evaluations=8, max_evaluations_blocked=24))
     grasp, pts, _ = board("rect", 30.0, 0.0)
     edges = BoardEdges(grasp, pts, PAD_W, DEPTH, 0.5 * DEPTH)
     stub = _StubSearch(clear_deg)
@@ -318,7 +327,7 @@ def test_search_goes_past_its_limit_only_while_every_member_is_out(
     if clear_deg == 30.0:
         assert 8 < len(stub.scored) <= 24
         assert not stub.scored[-1].angle_rad == 0.0
-    off = ControllerConfig(grasp_set_max_evaluations=8, grasp_set_max_evaluations_blocked=0)
+    off = ControllerConfig(grasp_set=GraspSetConfig(max_evaluations=8, max_evaluations_blocked=0))
     stub = _StubSearch(90.0)
     GraspChooser(off, stub)._search(edges, np.zeros(6), None, 0.0)  # type: ignore[arg-type]
     assert len(stub.scored) == 8
@@ -356,12 +365,12 @@ def _score_with_hand(c, member: GraspMember, frame: GraspFrame, center: np.ndarr
 
 def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller) -> None:
     """With the hand so near the edge that the open fingers at ``insertion_depth_m`` come
-    within the contact limit of it, the same pinch only ``grasp_set_min_insertion_depth_m``
+    within the contact limit of it, the same pinch only ``grasp_set.min_insertion_depth_m``
     past the edge is in (and clears the hand); without the fallback it is blocked; a hand
     farther away gets the full depth."""
     assert SHALLOW < DEPTH  # on by default
     full_only = make_controller(
-        ControllerConfig(offer_settle_s=0.0, grasp_set_min_insertion_depth_m=DEPTH)
+        ControllerConfig(offer_settle_s=0.0, grasp_set=GraspSetConfig(min_insertion_depth_m=DEPTH))
     )
     shallow = SHALLOW
     limit = CFG.contact_min_distance_m + 0.005
@@ -388,7 +397,7 @@ def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller
         fallbacks += 1
         assert s.insertion_depth_m == shallow
         assert s.grasp_clearance_m >= limit > ref.grasp_clearance_m
-        assert s.residual_m <= CFG.grasp_set_reach_tolerance_m
+        assert s.residual_m <= CFG.grasp_set.reach_tolerance_m
         # Its TCP is where the shallower pinch puts it.
         pose = grasp_tcp_pose(frame.position, frame.rotation, shallow, AXES)
         d = full_only.grasp_set.search.data

@@ -12,19 +12,18 @@ from handoff_sim import NOMINAL_Z, make_controller, offer
 from test_grasp_set import DEPTH, PAD_W, board
 
 from jarvis_mj.sim.scene import SceneConfig, build_planning_model
-from planner.grasp_set import (
-    OBSTACLE_DEPTH_MARGIN_M,
-    OBSTACLE_MARGIN_M,
-    OBSTACLE_MIN_HEIGHT_M,
-    OBSTACLE_MIN_POINTS,
-    PAD_CLOSED_REACH_M,
-    BoardEdges,
-    GraspMember,
-)
+from planner.grasp_set import BoardEdges, GraspMember, GraspSetConfig
+from planner.gripper import PAD_CLOSED_REACH_M
 from planner.names import RobotNames
 from planner.types import Phase
 
 NOMINAL = GraspMember(0.0, 0.0, 1)
+# The grasp set's obstacle tuning (its defaults).
+GS = GraspSetConfig()
+OBSTACLE_MIN_HEIGHT_M = GS.obstacle_min_height_m
+OBSTACLE_MARGIN_M = GS.obstacle_margin_m
+OBSTACLE_DEPTH_MARGIN_M = GS.obstacle_depth_margin_m
+OBSTACLE_MIN_POINTS = GS.obstacle_min_points
 
 
 def _finger(edges: BoardEdges, member: GraspMember, height: float, inward: float) -> np.ndarray:

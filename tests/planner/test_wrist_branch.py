@@ -16,10 +16,12 @@ from perception import GraspFrame, PerceptionResult
 from planner import ControllerConfig
 from planner.controller import BRANCH_DWELL_S, BRANCH_REACHED_RAD
 from planner.grasp_pose import grasp_tcp_pose, pregrasp_position
-from planner.grasp_set import BRANCH_COST, GraspMember, nearest_turns, wrist_flipped
+from planner.grasp_set import GraspMember, GraspSetConfig, nearest_turns, wrist_flipped
 from planner.types import Phase
 
-CFG = ControllerConfig(offer_settle_s=0.0, grasp_set_wrist_branch=True)  # off by default
+CFG = ControllerConfig(
+    offer_settle_s=0.0, grasp_set=GraspSetConfig(wrist_branch=True)
+)  # off by default
 # A board's far edge high in front of the robot, its grasp z (the approach, reversed) tilted
 # 45 degrees up: the gripper comes down onto it from above.
 HIGH_EDGE = np.array([0.62, 0.06, 1.25])
@@ -77,8 +79,8 @@ def test_a_pre_grasp_out_of_reach_on_this_branch_is_scored_on_the_other(controll
     c.reset(c.ready_q)
     s = c.grasp_set.search.score(NOMINAL, frame, c.ready_q, c._data)
     assert not s.excluded and s.branch
-    assert s.residual_m <= CFG.grasp_set_reach_tolerance_m
-    assert BRANCH_COST <= s.cost < math.inf
+    assert s.residual_m <= CFG.grasp_set.reach_tolerance_m
+    assert CFG.grasp_set.branch_cost <= s.cost < math.inf
     assert s.q_pre is not None
     # the other side of the wrist singularity (sin q5 changes sign; q5 turns ±2π)
     assert np.sign(math.sin(s.q_pre[4])) != np.sign(math.sin(c.ready_q[4]))
@@ -90,7 +92,7 @@ def test_a_pre_grasp_out_of_reach_on_this_branch_is_scored_on_the_other(controll
     )
     assert np.degrees(np.arccos(np.clip((np.trace(r.T @ pose[:3, :3]) - 1) / 2, -1, 1))) < 1.0
     # Without the other branch the same member is out of reach.
-    off = make_controller(dataclasses.replace(CFG, grasp_set_wrist_branch=False))
+    off = make_controller(CFG.replace(grasp_set=CFG.grasp_set.replace(wrist_branch=False)))
     off.reset(off.ready_q)
     s_off = off.grasp_set.search.score(NOMINAL, frame, off.ready_q, off._data)
     assert s_off.excluded == "unreachable" and not s_off.branch
@@ -125,7 +127,7 @@ def test_a_joint_space_step_goes_to_its_goal_within_the_speed_caps(controller) -
 def test_the_arm_changes_branch_then_grasps_the_high_edge(branch: bool) -> None:
     """Closed loop: with the other branch the arm moves there (no stall is counted meanwhile)
     and goes on to grasp; without it every member is out of reach and the robot waits."""
-    c = make_controller(dataclasses.replace(CFG, grasp_set_wrist_branch=branch))
+    c = make_controller(CFG.replace(grasp_set=CFG.grasp_set.replace(wrist_branch=branch)))
     c.reset(c.ready_q)
     loop = KinematicLoop(c)
     result = _high_offer()

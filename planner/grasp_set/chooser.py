@@ -1,0 +1,339 @@
+"""Choosing one member of the grasp set, cycle after cycle, and keeping the choice stable.
+
+:class:`GraspChooser` keeps the choice stable (hysteresis, no scoring during the approach),
+switches members when the arm stalls, remembers the members given up on, drops the gripper's
+own points from the board, and takes a member's edge as the outermost of the last half second
+(perception's segmentation of a steeply tilted board cuts off the part nearest the robot on
+some frames).
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from perception import GraspFrame, PerceptionResult
+from planner.grasp_pose import grasp_tcp_pose
+from planner.grasp_set.edges import BoardEdges
+from planner.grasp_set.members import GraspMember, members_of
+from planner.grasp_set.search import GraspSetSearch, MemberScore
+from planner.gripper import SELF_TIP_M
+from planner.rotations import angle_between
+
+if TYPE_CHECKING:
+    from planner.config import ControllerConfig
+
+__all__ = ["GraspChooser"]
+
+
+@dataclass
+class _Choice:
+    member: GraspMember | None = None
+    cost: float = math.inf
+    searched_t: float = -math.inf
+    ranking: list[MemberScore] = field(default_factory=list)
+    excluded: set[GraspMember] = field(default_factory=set)
+    excluded_at: np.ndarray | None = None  # where the offer was when members were given up
+
+
+class GraspChooser:
+    """Keeps one member of the grasp set chosen for the controller, cycle after cycle.
+
+    Each cycle :meth:`offer` turns perception's grasp into the chosen member's grasp frame
+    (on the perceived board); every ``grasp_set.recheck_s`` it scores the set again and moves
+    to another member only if that one is cheaper by ``grasp_set.switch_margin`` (no
+    flapping). :meth:`switch` gives the current member up (the arm stalled on it) and moves to
+    the best other one; given-up members stay out until the offer moves
+    ``new_offer_distance_m``.
+
+    Attributes:
+        members: every member, nominal first.
+        last_search_ms: wall time of the last scoring of the set [ms] (0 before any).
+        search_count: how many times the set was scored.
+        scores: the last scoring (best first; excluded members last, with ``excluded`` set).
+    """
+
+    def __init__(self, config: ControllerConfig, search: GraspSetSearch) -> None:
+        self.config, self.search = config, search
+        self.members = members_of(config)
+        self._member_set = frozenset(self.members)
+        self._tcp_r: np.ndarray | None = None  # the TCP rotation at the last offer
+        self.last_search_ms = 0.0
+        self.search_count = 0
+        self.scores: list[MemberScore] = []
+        self.edges: BoardEdges | None = None
+        # The last offer's board has enough points for a set, and no member is a valid pinch
+        # of it (its edge narrower than the pads, or the person's fingers between them).
+        self.no_pinch = False
+        self._choice = _Choice()
+        # (t, member, frame, how far out its edge lies along its approach axis [m])
+        self._history: collections.deque[tuple[float, GraspMember, GraspFrame, float]] = (
+            collections.deque()
+        )
+
+    def reset(self) -> None:
+        """Forget the choice and every member given up on."""
+        self._choice = _Choice()
+        self.edges, self.scores = None, []
+        self.no_pinch = False
+        self._history.clear()
+
+    @property
+    def member(self) -> GraspMember | None:
+        """The chosen member (None before any)."""
+        return self._choice.member
+
+    @property
+    def chosen_score(self) -> MemberScore | None:
+        """The last scoring of the chosen member (None before any, or when it was not
+        scored)."""
+        ch = self._choice
+        return next((s for s in ch.ranking if s.member == ch.member), None)
+
+    @property
+    def insertion_depth_m(self) -> float:
+        """How far past the edge the TCP goes for the chosen member [m]: its last scoring's
+        (``MemberScore.insertion_depth_m``), the config's ``insertion_depth_m`` before any."""
+        s = self.chosen_score
+        if s is not None and math.isfinite(s.insertion_depth_m):
+            return s.insertion_depth_m
+        return self.config.insertion_depth_m
+
+    def edges_of(
+        self,
+        result: PerceptionResult,
+        tcp_p: np.ndarray | None = None,
+        tcp_r: np.ndarray | None = None,
+    ) -> BoardEdges | None:
+        """The perceived board of ``result`` (None without a grasp or with too few points).
+
+        With the TCP pose (``tcp_p`` (3,) [m], ``tcp_r`` (3, 3)), board points within
+        :data:`planner.gripper.SELF_RADIUS_M` of the gripper (from just past the fingertips back to the wrist)
+        are dropped: the robot knows where its own gripper is, and as it nears the board the
+        camera sees the gripper next to the board's plane, where it would pass for board.
+        """
+        cfg = self.config
+        gs = cfg.grasp_set
+        if result.grasp is None or result.target_points.shape[0] < gs.min_board_points:
+            return None
+        gripper = None
+        if tcp_p is not None and tcp_r is not None:
+            ax = self.search.axes
+            out = ax.approach_sign * np.asarray(tcp_r)[:, ax.approach]
+            gripper = (np.asarray(tcp_p) + SELF_TIP_M * out, -out)
+        edges = BoardEdges(
+            result.grasp,
+            result.target_points,
+            gs.pad_half_width_m,
+            cfg.insertion_depth_m,
+            0.5 * cfg.insertion_depth_m,
+            gripper,
+            result.aoi_points,
+            gs.min_insertion_depth_m,
+            gs,
+        )
+        return edges if edges.uv.shape[0] >= gs.min_board_points else None
+
+    def _default(self, edges: BoardEdges, tcp_r: np.ndarray) -> GraspMember | None:
+        """The nominal member whose flip turns the wrist least from ``tcp_r``; any valid
+        member if the nominal is not a valid pinch."""
+        best, best_a = None, math.inf
+        for m in self.members:
+            if m in self._choice.excluded:
+                continue
+            f = edges.frame(m)
+            if f is None:
+                continue
+            if best is not None and (m.angle_rad, m.offset) != (best.angle_rad, best.offset):
+                break
+            pose = grasp_tcp_pose(f.position, f.rotation, 0.0, self.search.axes)
+            a = angle_between(pose[:3, :3], tcp_r)
+            if a < best_a:
+                best, best_a = m, a
+        return best
+
+    def _search(self, edges: BoardEdges, q: np.ndarray, source: mujoco.MjData, t: float) -> None:
+        start = time.perf_counter()
+        ch = self._choice
+        ch.searched_t = t
+        scores: list[MemberScore] = []
+        # Each pinch (angle, offset) is scored with the flip nearer the current wrist first;
+        # the other flip only if that one is out: a flip costs a half turn of the wrist.
+        cfg = self.config
+        limit = cfg.grasp_set.max_evaluations
+        extended = max(limit, cfg.grasp_set.max_evaluations_blocked) if limit > 0 else 0
+        any_in = False
+        for m in self.members:
+            # Up to ``limit``; beyond it only while every member scored so far is out (or in
+            # reach only on the other wrist branch).
+            if len(scores) >= (limit if any_in else extended):
+                break
+            if m.flip != 1:
+                continue  # scored as the twin of its flip +1 member
+            pair = [
+                (g, f)
+                for g in (m, GraspMember(m.angle_rad, m.offset, -1))
+                if g in self._member_set and g not in ch.excluded
+                for f in (edges.frame(g),)
+                if f is not None
+            ]
+            if len(pair) == 2 and self._tcp_r is not None:
+                pair.sort(key=lambda gf: self._wrist_turn(gf[1]))
+            for g, f in pair:
+                if len(scores) >= (limit if any_in else extended):
+                    break
+                score = self.search.score(g, f, q, source, edges.depth_cap(g))
+                scores.append(score)
+                # A member in reach only on the other wrist branch is a last resort: the
+                # search goes on (the twin flip, the next members) as while all were out.
+                if not score.excluded and not score.branch:
+                    any_in = True
+                    break
+        scores.sort(key=lambda s: s.cost)
+        if not scores and ch.ranking:
+            # No member is a valid pinch on this one frame (noise): the last scoring stands
+            # (an offer whose every member was out is not taken up on a frame without any).
+            self.last_search_ms = (time.perf_counter() - start) * 1e3
+            return
+        ch.ranking = self.scores = scores
+        self.last_search_ms = (time.perf_counter() - start) * 1e3
+        self.search_count += 1
+        if not scores or not math.isfinite(scores[0].cost):
+            return  # nothing better known: keep the current member
+        best = scores[0]
+        current = next((s for s in scores if s.member == ch.member), None)
+        if (
+            current is None
+            or not math.isfinite(current.cost)
+            or best.cost < current.cost - self.config.grasp_set.switch_margin
+        ):
+            ch.member, ch.cost = best.member, best.cost
+        else:
+            ch.cost = current.cost
+
+    def _wrist_turn(self, frame: GraspFrame) -> float:
+        """How far [rad] the TCP turns from the current one to grasp ``frame``."""
+        assert self._tcp_r is not None
+        pose = grasp_tcp_pose(frame.position, frame.rotation, 0.0, self.search.axes)
+        return angle_between(pose[:3, :3], self._tcp_r)
+
+    def offer(
+        self,
+        result: PerceptionResult,
+        q: np.ndarray,
+        tcp_p: np.ndarray,
+        tcp_r: np.ndarray,
+        source: mujoco.MjData,
+        t: float,
+        rescore: bool = True,
+    ) -> GraspFrame | None:
+        """The chosen member's grasp frame on this cycle's perceived board, or None when the
+        board gives no valid pinch. With ``rescore`` the set is scored again when it is due
+        (before the approach; during it the member changes only through :meth:`switch`)."""
+        cfg, ch = self.config, self._choice
+        self._tcp_r = np.array(tcp_r, dtype=float)
+        self.no_pinch = False
+        edges = self.edges_of(result, tcp_p, tcp_r)
+        if edges is None:
+            return None
+        assert result.grasp is not None
+        self.search.hand = result.hand_sphere
+        if ch.excluded_at is not None and (
+            np.linalg.norm(edges.centroid - ch.excluded_at) > cfg.new_offer_distance_m
+        ):
+            ch.excluded, ch.excluded_at = set(), None  # a new offer
+        self.edges = edges
+        if ch.member is None:
+            ch.member = self._default(edges, tcp_r)
+            ch.searched_t = -math.inf
+            if ch.member is None:
+                self.no_pinch = True
+                return None
+        due = t - ch.searched_t >= cfg.grasp_set.recheck_s
+        # During the approach the set is scored only while nothing has been scored yet.
+        if (rescore or not ch.ranking) and due and cfg.grasp_set.max_evaluations > 0:
+            self._search(edges, q, source, t)
+        if ch.member is None:
+            return None
+        frame = edges.frame(ch.member)
+        if frame is None:
+            self.no_pinch = all(edges.frame(m) is None for m in self.members)
+        return self._outermost(ch.member, frame, t)
+
+    def _outermost(
+        self, member: GraspMember, frame: GraspFrame | None, t: float
+    ) -> GraspFrame | None:
+        """The member's frame from the last ``grasp_set.edge_window_s`` whose edge lies
+        farthest out along its approach axis.
+
+        Perception segments a steeply tilted board from a noisy plane fit; on some frames the
+        fit's inlier band cuts off the part nearest the robot, and the edge seems to jump a
+        few centimetres inward and back. The board does not shrink: the outermost recent
+        edge is where it is.
+        """
+        hist = self._history
+        if hist and hist[-1][1] != member:
+            hist.clear()
+        if frame is not None:
+            out = float(frame.position @ frame.rotation[:, 2])
+            hist.append((t, member, frame, out))
+        while hist and hist[0][0] < t - self.config.grasp_set.edge_window_s:
+            hist.popleft()
+        if not hist:
+            return None
+        # The outermost but one, once there are a few: one stray frame does not move it.
+        first: tuple[float, GraspMember, GraspFrame, float] | None = None
+        second = first
+        for e in hist:
+            if first is None or e[3] > first[3]:
+                first, second = e, first
+            elif second is None or e[3] > second[3]:
+                second = e
+        assert first is not None
+        best = (second if len(hist) >= 4 and second is not None else first)[2]
+        latest = hist[-1][2]
+        return best if best is latest else GraspFrame(best.position, latest.rotation)
+
+    @property
+    def all_out(self) -> bool:
+        """The last scoring found members, and every one of them is out (unreachable, near
+        the person at the pre-grasp, or blocked at the grasp)."""
+        ranking = self._choice.ranking
+        return bool(ranking) and all(s.excluded for s in ranking)
+
+    def has_alternative(self) -> bool:
+        """Another member is known to be valid, reachable from where the arm is (not only on
+        the other wrist branch: from a stalled approach the arm backs off and scores again
+        instead; noisy_skeleton seed 1008 went from one such member to the next until the
+        episode ended) and clear of the person."""
+        ch = self._choice
+        return any(
+            not s.excluded
+            and not s.branch
+            and s.member != ch.member
+            and s.member not in ch.excluded
+            for s in ch.ranking
+        )
+
+    def switch(self, q: np.ndarray, source: mujoco.MjData, t: float) -> GraspFrame | None:
+        """Give the current member up and choose the best other one (scored again from arm
+        angles ``q``); its grasp frame on the last perceived board, or None if none is left."""
+        ch = self._choice
+        if ch.member is not None:
+            ch.excluded.add(ch.member)
+            if ch.excluded_at is None and self.edges is not None:
+                ch.excluded_at = self.edges.centroid
+        ch.member = None
+        if self.edges is None:
+            return None
+        self._search(self.edges, q, source, t)
+        if ch.member is None or ch.member in ch.excluded:
+            ch.member = None
+            return None
+        return self.edges.frame(ch.member)
