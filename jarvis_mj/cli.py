@@ -223,7 +223,7 @@ def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
         if not baseline:
             raise JarvisError(f"--compare: no episode records in {args.compare}")
     if args.report is not None:
-        from jarvis_mj.batch.report import require_matplotlib
+        from jarvis_mj.batch.plots import require_matplotlib
 
         require_matplotlib()
     try:
@@ -273,8 +273,9 @@ def _scenarios() -> int:
 
 
 def _benchmark(args: argparse.Namespace, argv: list[str]) -> int:
-    from jarvis_mj.batch.benchmark import format_benchmark, load_split, run_benchmark
+    from jarvis_mj.batch.benchmark import format_benchmark, run_benchmark
     from jarvis_mj.batch.evaluate import Terminated, stop_on_signals
+    from jarvis_mj.config.splits import load_split
     from jarvis_mj.config.variants import load_variant
 
     split = load_split(args.split)  # bad names fail before anything runs
@@ -341,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
 
             return _list(builtin_variants(), lambda n: load_variant(n).description)
         if args.command == "splits":
-            from jarvis_mj.batch.benchmark import builtin_splits, load_split
+            from jarvis_mj.config.splits import builtin_splits, load_split
 
             return _list(builtin_splits(), lambda n: load_split(n).description)
         return _bench(args.name)

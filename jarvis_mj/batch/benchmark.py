@@ -1,6 +1,6 @@
 """The handover benchmark: fixed splits, named variants, one table per variant.
 
-A split (``jarvis_mj/config/splits/*.toml``) fixes the protocol's episodes: a list of built-in
+A split (:mod:`jarvis_mj.config.splits`, ``jarvis_mj/config/splits/*.toml``) fixes the protocol's episodes: a list of built-in
 scenarios, the first seed and the number of seeds per scenario, and the sensing mode. Every
 variant (:mod:`jarvis_mj.config.variants`) runs the same episodes, so each departure from the paper is
 measured against ``ours`` on the same people, boards and noise. ``docs/benchmark.md`` is the
@@ -15,20 +15,27 @@ JSON-lines file per variant in the output folder, then writes ``benchmark.md``,
 from __future__ import annotations
 
 import json
-import math
 import statistics
-import tomllib
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
-from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from jarvis_mj.batch.evaluate import run_batch, wilson_interval
-from jarvis_mj.config.scenario import builtin_names
+from jarvis_mj.batch.evaluate import run_batch
+from jarvis_mj.batch.plots import require_matplotlib, success_bars
+from jarvis_mj.batch.stats import (
+    SuccessSummary,
+    finite_values,
+    fisher_p,
+    summed_counts,
+    wilson_interval,
+)
+from jarvis_mj.config.splits import DEFAULT_SPLIT, Split, builtin_splits, load_split
 from jarvis_mj.config.variants import DEFAULT_VARIANT, Variant, builtin_variants, load_variant
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.sim.sensors import DEFAULT_SENSING, SENSING_MODES
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "DEFAULT_SPLIT",
@@ -38,105 +45,32 @@ __all__ = [
     "format_benchmark",
     "iso_limits",
     "load_split",
+    "plot_variants",
     "run_benchmark",
     "summarize_variant",
 ]
 
-DEFAULT_SPLIT = "standard"
-_SPLIT_KEYS = {"name", "description", "scenarios", "seed", "episodes", "sensing"}
 
-
-@dataclass(frozen=True)
-class Split:
-    """A fixed set of episodes: each scenario with seeds ``seed`` .. ``seed + episodes - 1``."""
-
-    name: str
-    description: str
-    scenarios: tuple[str, ...]
-    seed: int
-    episodes: int
-    sensing: str = DEFAULT_SENSING
-
-    @property
-    def size(self) -> int:
-        """Episodes per variant."""
-        return len(self.scenarios) * self.episodes
-
-
-def builtin_splits() -> list[str]:
-    """Names of the splits shipped in ``jarvis_mj/splits``."""
-    files = resources.files("jarvis_mj.config") / "splits"
-    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
-
-
-def load_split(name: str) -> Split:
-    """A built-in split by name, validated (its scenarios must be built-ins).
-
-    Raises:
-        ConfigError: an unknown name (the built-ins are listed) or a malformed split file.
-    """
-    names = builtin_splits()
-    if name not in names:
-        raise ConfigError(f"unknown split {name!r}; built-in splits: {', '.join(names)}")
-    source = f"<builtin split {name}>"
-    table = tomllib.loads(
-        (resources.files("jarvis_mj.config") / "splits" / f"{name}.toml").read_text()
-    )
-    unknown = sorted(set(table) - _SPLIT_KEYS)
-    if unknown:
-        raise ConfigError(f"{source}: unknown key {unknown[0]!r}; accepted: {sorted(_SPLIT_KEYS)}")
-    scenarios = table.get("scenarios")
-    known = builtin_names()
-    if not isinstance(scenarios, list) or not scenarios or not all(s in known for s in scenarios):
-        raise ConfigError(f"{source}: scenarios must be a list of built-in scenarios: {known}")
-    for key in ("seed", "episodes"):
-        v = table.get(key)
-        if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "seed" else 1):
-            raise ConfigError(f"{source}: {key} must be a non-negative integer; got {v!r}")
-    sensing = table.get("sensing", DEFAULT_SENSING)
-    if sensing not in SENSING_MODES:
-        raise ConfigError(f"{source}: sensing must be one of {list(SENSING_MODES)}")
-    return Split(
-        name=table.get("name", name),
-        description=str(table.get("description", "")),
-        scenarios=tuple(scenarios),
-        seed=table["seed"],
-        episodes=table["episodes"],
-        sensing=sensing,
-    )
-
-
-@dataclass(frozen=True)
-class VariantSummary:
+@dataclass(frozen=True, kw_only=True)
+class VariantSummary(SuccessSummary):
     """One variant over a split: HandoverSim's columns, ours, and the safety figures.
 
-    Rates are fractions of the split's episodes; ``p_vs_ours`` is Fisher's exact test (two
-    sided) of its successes against ``ours`` on the same episodes (None for ``ours``).
+    Rates are fractions of the split's episodes (the success summary,
+    :class:`jarvis_mj.batch.stats.SuccessSummary`: its time to handover the mean over the
+    successful handovers); ``p_vs_ours`` is Fisher's exact test (two sided) of its successes
+    against ``ours`` on the same episodes (None for ``ours``).
     """
 
     variant: str
     departs: str
-    n: int
-    successes: int
-    rate: float
-    ci95: tuple[float, float]
-    outcomes: dict[str, int]
-    mean_time_to_handover_s: float | None
     median_clearance_m: float | None
-    worst_clearance_m: float | None
     median_grasp_error_m: float | None
     peak_speed_within_10cm_m_s: float | None
     peak_speed_within_30cm_m_s: float | None
     peak_contact_force_n: float | None
-    back_offs: dict[str, int]
     p_vs_ours: float | None
     per_scenario: dict[str, tuple[int, int]] = field(default_factory=dict)
     """Scenario -> (successes, episodes)."""
-
-
-def _values(records: Sequence[dict[str, Any]], key: str) -> list[float]:
-    vals = [r.get(key) for r in records]
-    return [float(v) for v in vals if isinstance(v, int | float) and math.isfinite(v)]
 
 
 def summarize_variant(
@@ -145,27 +79,22 @@ def summarize_variant(
     ours: Sequence[dict[str, Any]] | None = None,
 ) -> VariantSummary:
     """The summary of one variant's records (and its test against ``ours``' records)."""
-    from jarvis_mj.batch.report import fisher_p
-
     n = len(records)
     k = sum(1 for r in records if r.get("success"))
     outcomes: dict[str, int] = {}
     per: dict[str, tuple[int, int]] = {}
-    backs: dict[str, int] = {}
     for r in records:
         outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
         job = str(r.get("_job", r.get("scenario")))
         s, m = per.get(job, (0, 0))
         per[job] = (s + bool(r.get("success")), m + 1)
-        for why, c in (r.get("back_offs") or {}).items():
-            backs[why] = backs.get(why, 0) + int(c)
     handovers = [r for r in records if r.get("success") and r.get("expect") == "handover"]
-    tth = _values(handovers, "time_to_handover_s")
-    clear = _values(records, "min_clearance_m")
-    grasp = _values(records, "grasp_error_m")
+    tth = finite_values(handovers, "time_to_handover_s")
+    clear = finite_values(records, "min_clearance_m")
+    grasp = finite_values(records, "grasp_error_m")
 
     def peak(key: str) -> float | None:
-        vals = _values(records, key)
+        vals = finite_values(records, key)
         return max(vals) if vals else None
 
     p = None
@@ -187,7 +116,7 @@ def summarize_variant(
         peak_speed_within_10cm_m_s=peak("peak_speed_within_10cm_m_s"),
         peak_speed_within_30cm_m_s=peak("peak_speed_within_30cm_m_s"),
         peak_contact_force_n=peak("peak_contact_force_n"),
-        back_offs=dict(sorted(backs.items())),
+        back_offs=summed_counts(records, "back_offs"),
         p_vs_ours=p,
         per_scenario=per,
     )
@@ -265,6 +194,20 @@ def format_benchmark(split: Split, summaries: Sequence[VariantSummary]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def plot_variants(summaries: Sequence[VariantSummary]) -> Figure:
+    """One bar per benchmark variant: success rate [%] with its 95% Wilson interval; the bar
+    label carries the count and Fisher's p against ``ours``."""
+    colors = ["#3a9d5d" if s.p_vs_ours is None else "#4a7ab5" for s in summaries]
+    labels = [
+        f"{s.variant}\n{s.successes}/{s.n}"
+        + ("" if s.p_vs_ours is None else f"\np={s.p_vs_ours:.2g}")
+        for s in summaries
+    ]
+    return success_bars(
+        summaries, labels, colors, "Success by variant (error bars: 95% Wilson interval)"
+    )
+
+
 def iso_limits() -> str:
     """The ISO/TS 15066 limits table for the cell's robot (its effective mass from the model's
     link masses, the gripper and a default board as payload)."""
@@ -311,8 +254,6 @@ def run_benchmark(
             raise ConfigError(f"two variants are named {v.name!r}: each needs its own name")
         seen.add(v.name)
     if plots:
-        from jarvis_mj.batch.report import require_matplotlib
-
         require_matplotlib()
     out_dir.mkdir(parents=True, exist_ok=True)
     by_variant: dict[str, list[dict[str, Any]]] = {}
@@ -349,7 +290,5 @@ def run_benchmark(
         + "\n"
     )
     if plots:
-        from jarvis_mj.batch.report import plot_variants
-
         plot_variants(summaries).savefig(out_dir / "success_by_variant.png", dpi=110)
     return summaries

@@ -17,7 +17,6 @@ import dataclasses
 import fcntl
 import functools
 import json
-import math
 import os
 import re
 import signal
@@ -29,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from jarvis_mj.batch.executors import check_executor, execute
+from jarvis_mj.batch.stats import SuccessSummary, summed_counts, wilson_interval
 from jarvis_mj.config.scenario import load_scenario
 from jarvis_mj.config.variants import DEFAULT_VARIANT, load_variant
 from jarvis_mj.episode.scoring import OUTCOMES
@@ -49,17 +49,6 @@ __all__ = [
     "summarize",
     "wilson_interval",
 ]
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95% Wilson score interval of a binomial proportion."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    denom = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def _run_one(
@@ -366,22 +355,17 @@ def run_batch(
     return results
 
 
-@dataclass(frozen=True)
-class ScenarioSummary:
+@dataclass(frozen=True, kw_only=True)
+class ScenarioSummary(SuccessSummary):
+    """One scenario's episodes (:func:`summarize`): the success summary
+    (:class:`jarvis_mj.batch.stats.SuccessSummary`: its time to handover the mean over the
+    episodes that have one) with the latencies, the left-handed people and the waits."""
+
     scenario: str
-    n: int
-    successes: int
-    rate: float
-    ci95: tuple[float, float]
-    outcomes: dict[str, int]
-    mean_time_to_handover_s: float | None
-    worst_clearance_m: float | None
     perception_p50_ms: float | None
     perception_p99_ms: float | None
     ik_p50_ms: float | None
     ik_p99_ms: float | None
-    back_offs: dict[str, int] = dataclasses.field(default_factory=dict)
-    """Times the controller entered BACK_OFF, by reason, over the scenario's episodes."""
     left_handed: tuple[int, int] = (0, 0)
     """(successes, episodes) of the left-handed people among them."""
     timeout_waits: dict[str, int] = dataclasses.field(default_factory=dict)
@@ -415,10 +399,6 @@ def summarize(records: list[dict[str, Any]]) -> list[ScenarioSummary]:
             counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
         tth = [r["time_to_handover_s"] for r in rs if r.get("time_to_handover_s") is not None]
         clear = [r["min_clearance_m"] for r in rs if r.get("min_clearance_m") is not None]
-        backs: dict[str, int] = {}
-        for r in rs:
-            for why, c in (r.get("back_offs") or {}).items():
-                backs[why] = backs.get(why, 0) + int(c)
         lefts = [r for r in rs if r.get("handedness") == "left"]
         waits: dict[str, int] = {}
         for r in rs:
@@ -446,7 +426,7 @@ def summarize(records: list[dict[str, Any]]) -> list[ScenarioSummary]:
                 perception_p99_ms=pct("perception_ms", "p99"),
                 ik_p50_ms=pct("ik_ms", "p50"),
                 ik_p99_ms=pct("ik_ms", "p99"),
-                back_offs=dict(sorted(backs.items())),
+                back_offs=summed_counts(rs, "back_offs"),
                 left_handed=(sum(1 for r in lefts if r.get("success")), len(lefts)),
                 timeout_waits=dict(sorted(waits.items(), key=lambda kv: (-kv[1], kv[0]))),
             )

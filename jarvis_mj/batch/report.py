@@ -16,14 +16,14 @@ old vs new success rate with intervals, the difference, Fisher's exact test (two
 verdict (``better`` / ``worse`` when p < 0.05, else ``no significant change``), plus the
 changes in median and worst clearance and in latency (:func:`compare`, :func:`format_comparison`).
 
-This is the only module of the project that imports matplotlib (the Agg backend, on figures of
-its own: pyplot's global state is never touched). The plotting functions return the
-:class:`matplotlib.figure.Figure` so callers and tests can inspect or save it.
+The figures come from :mod:`jarvis_mj.batch.plots` (the only module that imports matplotlib);
+the plotting functions return the :class:`matplotlib.figure.Figure` so callers and tests can
+inspect or save it. The statistics (Wilson intervals, Fisher's test) come from
+:mod:`jarvis_mj.batch.stats`.
 """
 
 from __future__ import annotations
 
-import math
 import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -31,14 +31,15 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from jarvis_mj.batch.benchmark import plot_variants
 from jarvis_mj.batch.evaluate import ScenarioSummary, format_table, summarize
+from jarvis_mj.batch.plots import figure_width, new_figure, require_matplotlib, success_bars
+from jarvis_mj.batch.stats import finite_values, fisher_p
 from jarvis_mj.episode.scoring import OUTCOMES
 from jarvis_mj.errors import JarvisError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
-
-    from jarvis_mj.batch.benchmark import VariantSummary
 
 __all__ = [
     "PLOTS",
@@ -73,27 +74,6 @@ Records = Sequence[dict[str, Any]]
 
 
 # -- helpers -------------------------------------------------------------------------------
-def require_matplotlib() -> None:
-    """Raise :class:`JarvisError` with the install hint when matplotlib is missing."""
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:  # pragma: no cover - matplotlib is in the dev extra
-        raise JarvisError(
-            "reports need matplotlib: pip install matplotlib (or pip install -e '.[dev]')"
-        ) from None
-
-
-def _figure(width: float, height: float) -> Figure:
-    """A new figure on its own Agg canvas (no pyplot, no global backend switch)."""
-    require_matplotlib()
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
 def _job(record: dict[str, Any]) -> str:
     """The scenario name as run (the ``_job`` field), as :func:`evaluate.summarize` groups."""
     return str(record.get("_job", record.get("scenario", "?")))
@@ -111,56 +91,13 @@ def _by_scenario(records: Records) -> dict[str, list[dict[str, Any]]]:
     return by
 
 
-def _finite(records: list[dict[str, Any]], key: str) -> list[float]:
-    vals = [r.get(key) for r in records]
-    return [float(v) for v in vals if isinstance(v, int | float) and math.isfinite(v)]
-
-
-def _width(n: int) -> float:
-    return max(4.5, 1.2 + 1.1 * n)
-
-
 # -- plots -----------------------------------------------------------------------------------
 def plot_success_rate(summaries: Sequence[ScenarioSummary]) -> Figure:
     """One bar per scenario: success rate [%] with the 95% Wilson interval as error bars."""
-    fig = _figure(_width(len(summaries)), 3.8)
-    ax = fig.add_subplot()
-    x = list(range(len(summaries)))
-    rates = [100 * s.rate for s in summaries]
-    lo = [100 * (s.rate - s.ci95[0]) for s in summaries]
-    hi = [100 * (s.ci95[1] - s.rate) for s in summaries]
-    ax.bar(x, rates, yerr=[lo, hi], capsize=6, color="#4a7ab5", ecolor="black")
     labels = [f"{_label(s.scenario)}\n{s.successes}/{s.n}" for s in summaries]
-    ax.set_xticks(x, labels, rotation=20, ha="right")
-    ax.set_ylim(0, 105)
-    ax.set_ylabel("success rate [%]")
-    ax.set_title("Success rate (error bars: 95% Wilson interval)", fontsize=10)
-    ax.grid(axis="y", alpha=0.3)
-    return fig
-
-
-def plot_variants(summaries: Sequence[VariantSummary]) -> Figure:
-    """One bar per benchmark variant: success rate [%] with its 95% Wilson interval; the bar
-    label carries the count and Fisher's p against ``ours``."""
-    fig = _figure(_width(len(summaries)), 3.8)
-    ax = fig.add_subplot()
-    x = list(range(len(summaries)))
-    rates = [100 * s.rate for s in summaries]
-    lo = [100 * (s.rate - s.ci95[0]) for s in summaries]
-    hi = [100 * (s.ci95[1] - s.rate) for s in summaries]
-    colors = ["#3a9d5d" if s.p_vs_ours is None else "#4a7ab5" for s in summaries]
-    ax.bar(x, rates, yerr=[lo, hi], capsize=6, color=colors, ecolor="black")
-    labels = [
-        f"{s.variant}\n{s.successes}/{s.n}"
-        + ("" if s.p_vs_ours is None else f"\np={s.p_vs_ours:.2g}")
-        for s in summaries
-    ]
-    ax.set_xticks(x, labels, rotation=20, ha="right")
-    ax.set_ylim(0, 105)
-    ax.set_ylabel("success rate [%]")
-    ax.set_title("Success by variant (error bars: 95% Wilson interval)", fontsize=10)
-    ax.grid(axis="y", alpha=0.3)
-    return fig
+    return success_bars(
+        summaries, labels, "#4a7ab5", "Success rate (error bars: 95% Wilson interval)"
+    )
 
 
 def plot_outcomes(records: Records) -> Figure:
@@ -170,7 +107,7 @@ def plot_outcomes(records: Records) -> Figure:
     seen = {r.get("outcome", "crash") for r in records}
     outcomes = [o for o in _OUTCOME_ORDER if o in seen]
     outcomes += sorted(seen - set(outcomes))  # anything unknown, last
-    fig = _figure(_width(len(names)), 3.8)
+    fig = new_figure(figure_width(len(names)), 3.8)
     ax = fig.add_subplot()
     x = list(range(len(names)))
     bottom = [0] * len(names)
@@ -187,7 +124,8 @@ def plot_outcomes(records: Records) -> Figure:
         bottom = [b + c for b, c in zip(bottom, counts, strict=True)]
     ax.set_xticks(x, [_label(n) for n in names], rotation=20, ha="right")
     ax.set_ylabel("episodes")
-    from matplotlib.ticker import MaxNLocator  # after _figure: it reports a missing matplotlib
+    # After new_figure, which reports a missing matplotlib.
+    from matplotlib.ticker import MaxNLocator
 
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title("Outcomes per scenario")
@@ -199,8 +137,8 @@ def plot_outcomes(records: Records) -> Figure:
 def _box_per_scenario(records: Records, key: str, scale: float, ylabel: str, title: str) -> Figure:
     by = _by_scenario(records)
     names = list(by)
-    data = [[scale * v for v in _finite(by[n], key)] for n in names]
-    fig = _figure(_width(len(names)), 3.8)
+    data = [[scale * v for v in finite_values(by[n], key)] for n in names]
+    fig = new_figure(figure_width(len(names)), 3.8)
     ax = fig.add_subplot()
     x = list(range(1, len(names) + 1))
     filled = [(i, d) for i, d in zip(x, data, strict=True) if d]
@@ -250,7 +188,7 @@ def plot_latency(summaries: Sequence[ScenarioSummary]) -> Figure:
     The values are the table's: p50 is the median of the episodes' p50, p99 the worst p99.
     A missing value is drawn as a zero-height bar so every scenario keeps its slot.
     """
-    fig = _figure(_width(len(summaries)) + 2.0, 3.8)
+    fig = new_figure(figure_width(len(summaries)) + 2.0, 3.8)
     x = list(range(len(summaries)))
     w = 0.38
     for k, (title, p50s, p99s) in enumerate(
@@ -307,19 +245,12 @@ class ScenarioComparison:
     ik_p99_delta_ms: float | None = None
 
 
-def fisher_p(k1: int, n1: int, k2: int, n2: int) -> float:
-    """Two-sided Fisher exact test of k1/n1 against k2/n2 successes."""
-    from scipy.stats import fisher_exact
-
-    return float(fisher_exact([[k1, n1 - k1], [k2, n2 - k2]]).pvalue)
-
-
 def _delta(new: float | None, old: float | None) -> float | None:
     return None if new is None or old is None else new - old
 
 
 def _median_clearance(records: list[dict[str, Any]]) -> float | None:
-    vals = _finite(records, "min_clearance_m")
+    vals = finite_values(records, "min_clearance_m")
     return statistics.median(vals) if vals else None
 
 
