@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -205,3 +206,44 @@ def test_spec_carries_the_built_configs(tmp_path: Path) -> None:
     own = _write(tmp_path, 'name = "x"\ncamera_rate_hz = 20\n[controller]\ncontrol_rate_hz = 50\n')
     spec = load_scenario(own).sample(np.random.default_rng(0))
     assert spec.controller.control_rate_hz == 50.0  # the scenario's own rate wins
+
+
+# -- the real configs' sections ------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "[controller]\ngrasp_set_max_angle_deg = 20\n",
+            "controller.grasp_set_max_angle_deg moved to [controller.grasp_set] max_angle_deg",
+        ),
+        (
+            "[controller]\ngrasp_set = false\n",
+            "controller.grasp_set moved to [controller.grasp_set] enabled",
+        ),
+        ("[controller.grasp_set]\nangles = 100\n", "controller.grasp_set.angles must be"),
+        (
+            "[controller.grasp_set]\nbogus = 1\n",
+            "unknown field controller.grasp_set.bogus; accepted fields: ",
+        ),
+    ],
+)
+def test_controller_sections_name_their_keys(tmp_path: Path, text: str, message: str) -> None:
+    path = _write(tmp_path, f'name = "x"\n{text}')
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(path)
+    assert f"{path}: {message}" in str(exc.value)
+
+
+def test_a_variant_overlays_one_section_of_the_scenarios_config(tmp_path: Path) -> None:
+    from jarvis_mj.config.variants import apply_variant, load_variant
+
+    scenario = _write(tmp_path, 'name = "x"\n[controller.grasp_set]\nangles = 5\nflip = false\n')
+    spec = load_scenario(scenario).sample(np.random.default_rng(0))
+    assert (spec.controller.grasp_set.angles, spec.controller.grasp_set.flip) == (5, False)
+    variant = tmp_path / "v.toml"
+    variant.write_text('name = "v"\n[controller.grasp_set]\nmax_angle_deg = 20.0\nflip = true\n')
+    out = apply_variant(spec, load_variant(str(variant)))
+    expected = dataclasses.replace(
+        spec.controller.grasp_set, max_angle_deg=20.0, flip=True
+    )  # the scenario's angles kept, the variant's values win
+    assert out.controller == dataclasses.replace(spec.controller, grasp_set=expected)
