@@ -131,7 +131,8 @@ def edge_pinch(
 ) -> tuple[float, float]:
     """(lateral position u_c, edge position v) [m] of a pinch in the frame turned by
     ``angle`` (u along the edge, v toward d), or (nan, nan) when it is no valid pinch; see
-    :meth:`planner.grasp_set.BoardEdges.frame`. ``uv`` (M, 2): in-plane coordinates of the board points."""
+    :meth:`planner.grasp_set.BoardEdges.frame`. ``uv`` (M, 2): in-plane coordinates of the
+    board points."""
     c, s = math.cos(angle), math.sin(angle)
     n = uv.shape[0]
     vmax = -math.inf

@@ -114,9 +114,10 @@ class GraspChooser:
         """The perceived board of ``result`` (None without a grasp or with too few points).
 
         With the TCP pose (``tcp_p`` (3,) [m], ``tcp_r`` (3, 3)), board points within
-        :data:`planner.gripper.SELF_RADIUS_M` of the gripper (from just past the fingertips back to the wrist)
-        are dropped: the robot knows where its own gripper is, and as it nears the board the
-        camera sees the gripper next to the board's plane, where it would pass for board.
+        :data:`planner.gripper.SELF_RADIUS_M` of the gripper (from just past the fingertips
+        back to the wrist) are dropped: the robot knows where its own gripper is, and as it
+        nears the board the camera sees the gripper next to the board's plane, where it would
+        pass for board.
         """
         cfg = self.config
         gs = cfg.grasp_set

@@ -167,7 +167,8 @@ class GraspSetConfig:
         ik_branch_check_iterations: a pre-grasp the short IK does not reach is run this many
             more iterations on the same branch before the other wrist branch is tried
             (``MemberScore.branch``).
-        ik_damping: the scoring IK's damping λ (λ² is added to J Jᵀ; :func:`planner.dls.dls_step`).
+        ik_damping: the scoring IK's damping λ (λ² is added to J Jᵀ:
+            :func:`planner.dls.dls_step`).
         ik_max_step_rad: its largest joint step [rad].
         ik_m_per_rad: the orientation weight in its residual [m/rad] (6 deg counts as 1 cm).
         elbow_straight_margin_rad: the UR5e's elbow joint is straight at 0; the scoring IK
