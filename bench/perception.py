@@ -68,10 +68,10 @@ def _aoi(cfg: PerceptionConfig, elbow: np.ndarray, hand: np.ndarray) -> Box:
     return aoi_box(
         elbow,
         hand,
-        cfg.aoi_size_m,
-        cfg.aoi_offset_m,
+        cfg.aoi.size_m,
+        cfg.aoi.offset_m,
         np.array(cfg.world_up),
-        cfg.aoi_max_vertical_offset_m,
+        cfg.aoi.max_vertical_offset_m,
     )
 
 
@@ -91,13 +91,13 @@ def open3d_pipeline(scene: Scene, cfg: PerceptionConfig) -> tuple[np.ndarray, np
     )
     roi = cloud.crop(aabb)
     model, inliers = roi.segment_plane(
-        distance_threshold=cfg.ransac_threshold_m, ransac_n=3, num_iterations=1000
+        distance_threshold=cfg.ransac.threshold_m, ransac_n=3, num_iterations=1000
     )
     target = roi.select_by_index(inliers)
     n = np.asarray(model[:3])
     scale = np.linalg.norm(n)
     n, d = n / scale, model[3] / scale
-    e = skel.elbow + cfg.extension_factor * (skel.hand - skel.elbow)
+    e = skel.elbow + cfg.grasp.extension_factor * (skel.hand - skel.elbow)
     q = e - (n @ e + d) * n
     tree = o3d.geometry.KDTreeFlann(target)
     _, idx, _ = tree.search_knn_vector_3d(q, 1)
@@ -122,9 +122,11 @@ def measure(
     for sc in scenes:
         if truth_in_aoi:
             box = _aoi(cfg, sc.skeleton.elbow, sc.skeleton.hand)
-            truth = sc.true_grasp_point_in(box, cfg.extension_factor, cfg.grasp_reach_margin_m)
+            truth = sc.true_grasp_point_in(
+                box, cfg.grasp.extension_factor, cfg.grasp.reach_margin_m
+            )
         else:
-            truth = sc.true_grasp_point(cfg.extension_factor, cfg.grasp_reach_margin_m)
+            truth = sc.true_grasp_point(cfg.grasp.extension_factor, cfg.grasp.reach_margin_m)
         for rep in range(REPEATS):
             perceiver.reset()  # independent scenes: no filter state carried over
             t0 = time.perf_counter()

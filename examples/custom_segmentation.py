@@ -52,12 +52,12 @@ def euclidean_segmentation(
     """RANSAC plane, then the largest 3D-connected cluster of its inliers (k-d tree)."""
     fit = fit_plane_ransac(
         cloud.points,
-        config.ransac_threshold_m,
-        config.ransac_max_iterations,
-        config.ransac_confidence,
+        config.ransac.threshold_m,
+        config.ransac.max_iterations,
+        config.ransac.confidence,
         rng,
-        config.ransac_batch_size,
-        config.ransac_score_points,
+        config.ransac.batch_size,
+        config.ransac.score_points,
     )
     if fit is None:
         return None

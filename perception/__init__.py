@@ -8,10 +8,21 @@ See ``perception/README.md`` for the paper → code map.
 """
 
 from perception.aoi import AoiCloud, aoi_box, aoi_pixel_window, crop_aoi, project_points
+from perception.config import (
+    GRASP_RULES,
+    AoiConfig,
+    BoardConfig,
+    FiltersConfig,
+    ForearmConfig,
+    GraspConfig,
+    HandConfig,
+    PerceptionConfig,
+    RansacConfig,
+)
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
 from perception.grasp import grasp_axes, grasp_frame, grasp_point, grasp_query_point
-from perception.perceiver import Perceiver, PerceptionConfig
+from perception.perceiver import Perceiver
 from perception.ransac import (
     PlaneFit,
     fit_plane_lstsq,
@@ -49,13 +60,20 @@ from perception.types import (
 )
 
 __all__ = [
+    "GRASP_RULES",
     "AoiCloud",
+    "AoiConfig",
+    "BoardConfig",
     "BoardSegment",
     "Box",
     "CameraIntrinsics",
     "Capsule",
     "DepthFrame",
+    "FiltersConfig",
+    "ForearmConfig",
+    "GraspConfig",
     "GraspFrame",
+    "HandConfig",
     "Perceiver",
     "PerceptionConfig",
     "PerceptionError",
@@ -63,6 +81,7 @@ __all__ = [
     "Plane",
     "PlaneFilter",
     "PlaneFit",
+    "RansacConfig",
     "Segmenter",
     "Skeleton",
     "SkeletonFilter",

@@ -6,7 +6,7 @@
 * :func:`slide_points`, :func:`half_pixel_m`, :func:`grasp_point` – the edge search
   (eq. 7): points slid along their rays onto the plane, the edge band, half a pixel;
 * :func:`grasp_frame` – all of the above in one call (the Perceiver's path);
-* :func:`nearest_point_grasp` – eq. 7 verbatim (``grasp_rule = "nearest_point"``).
+* :func:`nearest_point_grasp` – eq. 7 verbatim (``grasp.rule = "nearest_point"``).
 
 No input checks: :mod:`perception.grasp` checks, then calls these.
 """

@@ -11,13 +11,13 @@
   undefined, the in-plane direction closest to the world axis least aligned with x.
 * eq. 4, y = z × x, so the rotation [x y z] is orthonormal with det +1.
 * eqs. 5–7: the "extended vector" is the *point* ``e* = elbow + k · (hand − elbow)``
-  (k = ``extension_factor`` = 1.5), projected onto the plane (eq. 6 projects a direction,
+  (k = ``grasp.extension_factor`` = 1.5), projected onto the plane (eq. 6 projects a direction,
   which only makes sense for a plane through the origin). Departure implied by "a
   constant that assures its end will reach beyond the edge": with a short forearm or a
   large board, 1.5× may end inside the board and eq. 7 would return an interior point,
   so the query is moved along the elbow→hand line to at least
   ``hand + min_reach_m · v̂_eh`` (the caller passes the AoI's far reach,
-  ``aoi_offset_m + aoi_size_m``), which is beyond any board inside the AoI.
+  ``aoi.offset_m + aoi.size_m``), which is beyond any board inside the AoI.
 * eq. 7, nearest target point: computed by one exact O(M) argmin instead of a k-d tree
   (one query does not amortise a tree build; the result is identical — the tests check
   it against ``scipy.spatial.cKDTree``). Departure: the chosen point is then projected
@@ -276,7 +276,7 @@ def nearest_point_grasp_unchecked(
     world_from_camera: np.ndarray,
     extension_factor: float,
 ) -> GraspFrame:
-    """The paper's eq. 7 verbatim (``PerceptionConfig.grasp_rule = "nearest_point"``): the
+    """The paper's eq. 7 verbatim (``PerceptionConfig.grasp.rule = "nearest_point"``): the
     axes of :func:`grasp_axes`, the position the target point (M ≥ 1, 3) nearest the
     extended point ``elbow + extension_factor · (hand − elbow)`` projected onto ``plane``.
 

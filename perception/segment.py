@@ -25,7 +25,7 @@ from perception.types import Box, Status, index_view, points_view
 
 if TYPE_CHECKING:
     from perception.aoi import AoiCloud
-    from perception.perceiver import PerceptionConfig
+    from perception.config import PerceptionConfig
 
 __all__ = [
     "BoardSegment",
@@ -48,13 +48,13 @@ class BoardSegment:
         status: ``OK``, or ``NOT_A_BOARD`` when no candidate is a board (the mask is then
             the largest rejected one, published as the result's target points).
         candidates: (k, 9) per plane candidate :func:`segment_board` made (NaN rows: not
-            made; the last row, with ``config.board_edge_on``, is the edge-on one):
+            made; the last row, with ``config.board.edge_on``, is the edge-on one):
             verdict (``perception._segment_kernels.VERDICT_*``), points, hand distance [m],
             reach beyond the hand [m], extent [m], AoI faces touched, spans (0/1), pixels
             hidden by another candidate, seen edge-on (0/1).
         chosen: the row of ``candidates`` the mask is (-1: not reported).
-        edge_on: the board is the edge-on candidate (``config.board_edge_on``): a board
-            that needs ``config.min_plane_inliers`` points, not ``min_target_points``.
+        edge_on: the board is the edge-on candidate (``config.board.edge_on``): a board
+            that needs ``config.ransac.min_inliers`` points, not ``board.min_target_points``.
     """
 
     mask: np.ndarray
@@ -133,15 +133,15 @@ def hand_tolerances(
     config: PerceptionConfig, elbow: np.ndarray | None, hand: np.ndarray | None
 ) -> tuple[float, float]:
     """(plane-to-hand tolerance, hand exclusion radius) [m] of the board choice for a person
-    tracked at ``elbow`` and ``hand`` (3,) [m]: ``config.board_max_hand_distance_m`` and
-    ``config.board_hand_exclusion_m``, or with ``config.hand_scaled_tolerances`` the larger
+    tracked at ``elbow`` and ``hand`` (3,) [m]: ``config.board.max_hand_distance_m`` and
+    ``config.board.hand_exclusion_m``, or with ``config.board.hand_scaled_tolerances`` the larger
     of each and its multiple of the person's hand length
     (:func:`perception.skeleton.hand_length`)."""
-    dist, excl = config.board_max_hand_distance_m, config.board_hand_exclusion_m
-    if config.hand_scaled_tolerances and elbow is not None and hand is not None:
+    dist, excl = config.board.max_hand_distance_m, config.board.hand_exclusion_m
+    if config.board.hand_scaled_tolerances and elbow is not None and hand is not None:
         hl = hand_length(elbow, hand)
-        dist = max(dist, config.board_max_hand_distance_hands * hl)
-        excl = max(excl, config.board_hand_exclusion_hands * hl)
+        dist = max(dist, config.board.max_hand_distance_hands * hl)
+        excl = max(excl, config.board.hand_exclusion_hands * hl)
     return dist, excl
 
 
@@ -162,32 +162,32 @@ def segment_board(
     a trimmed least-squares refit, then local optimisation as in LO-RANSAC (a hypothesis
     from three noisy points is tilted enough to leave the far part of a 10 cm board outside
     the slab, so the inliers are re-selected with the refined plane while the board grows);
-    ``config.ransac_local_optimisation`` False skips the refit and re-selection (plain
+    ``config.ransac.local_optimisation`` False skips the refit and re-selection (plain
     RANSAC: the component of the best hypothesis' inliers, RANSAC's least-squares plane).
 
-    With ``config.board_selection`` and the AoI ``box``, ``elbow`` and ``hand`` given (the
-    Perceiver passes them), up to ``config.board_candidates`` such planes are made, each
+    With ``config.board.selection`` and the AoI ``box``, ``elbow`` and ``hand`` given (the
+    Perceiver passes them), up to ``config.board.candidates`` such planes are made, each
     from the points the earlier ones did not take, and the board is chosen among them
     (:func:`perception._segment_kernels.select_board`): a candidate cut by opposite faces
-    of the AoI, or by three, along chords of ``config.board_min_cut_m`` or more, is larger than the AoI (a bench top, a wall, a torso); one
-    whose plane passes further than ``config.board_max_hand_distance_m`` from the hand is
-    held by nobody (with ``config.hand_scaled_tolerances`` both hand tolerances grow with
+    of the AoI, or by three, along chords of ``config.board.min_cut_m`` or more, is larger than the AoI (a bench top, a wall, a torso); one
+    whose plane passes further than ``config.board.max_hand_distance_m`` from the hand is
+    held by nobody (with ``config.board.hand_scaled_tolerances`` both hand tolerances grow with
     the person's hand: :func:`hand_tolerances`); of the rest, the board is the one reaching furthest beyond the hand
     toward the robot (the palm and fingers end at the pinch). When every candidate is
     rejected the segment comes back with ``status`` ``NOT_A_BOARD``. A board candidate that
-    another one hides (``config.board_behind_pixels`` of its pixels next to that one's,
-    ``config.board_behind_depth_m`` nearer the camera at ``camera_origin``) is a surface
+    another one hides (``config.board.behind_pixels`` of its pixels next to that one's,
+    ``config.board.behind_depth_m`` nearer the camera at ``camera_origin``) is a surface
     behind the board (a wall, a bench top) and is rejected too.
-    With ``config.board_edge_on``, one more candidate is looked for among the points left: a
-    board seen within ``90 - config.board_edge_on_deg`` degrees of edge-on, which shows a
+    With ``config.board.edge_on``, one more candidate is looked for among the points left: a
+    board seen within ``90 - config.board.edge_on_deg`` degrees of edge-on, which shows a
     sliver of pixels one or two wide that the sensor's dropout next to depth jumps breaks
     apart, too few points for RANSAC to draw three of (``BoardSegment.edge_on``;
     :func:`perception._segment_kernels.thin_pixels`).
     ``lap(stage)`` (if given) is called after the "ransac" and "segment" stages.
     """
-    selection = config.board_selection and box is not None and elbow is not None
+    selection = config.board.selection and box is not None and elbow is not None
     selection = selection and hand is not None and camera_origin is not None
-    rounds = config.board_candidates if selection else 1
+    rounds = config.board.candidates if selection else 1
     n = cloud.points.shape[0]
     if n < 3:
         return None
@@ -195,8 +195,8 @@ def segment_board(
     # the data); round k takes them modulo the number of points left.
     # 31-bit integers, the top bits of the generator's raw 64-bit words (4 µs a frame;
     # ``rng.integers`` took 28).
-    raw = rng.bit_generator.random_raw(rounds * 3 * config.ransac_max_iterations)
-    draws = (raw >> np.uint64(33)).view(np.int64).reshape(rounds, 3, config.ransac_max_iterations)
+    raw = rng.bit_generator.random_raw(rounds * 3 * config.ransac.max_iterations)
+    draws = (raw >> np.uint64(33)).view(np.int64).reshape(rounds, 3, config.ransac.max_iterations)
     if box is not None and elbow is not None and hand is not None and camera_origin is not None:
         lo, hi = box.center - box.half_size, box.center + box.half_size
         forearm = np.asarray(hand, np.float64) - np.asarray(elbow, np.float64)
@@ -206,8 +206,8 @@ def segment_board(
     else:
         lo = hi = hand_v = forearm = origin = np.zeros(3)
     max_hand_distance, hand_exclusion = hand_tolerances(config, elbow, hand)
-    edge_on = config.board_edge_on and config.board_edge_on_deg < 90.0
-    cos_edge_on = math.cos(math.radians(config.board_edge_on_deg)) if edge_on else 0.0
+    edge_on = config.board.edge_on and config.board.edge_on_deg < 90.0
+    cos_edge_on = math.cos(math.radians(config.board.edge_on_deg)) if edge_on else 0.0
     code, mask, normal, offset, in_plane, info, chosen = _segment_kernels.select_board(
         cloud.points,
         cloud.rows,
@@ -217,30 +217,30 @@ def segment_board(
         hi,
         hand_v,
         forearm,
-        config.ransac_threshold_m,
-        config.ransac_confidence,
-        config.ransac_batch_size,
-        config.ransac_score_points,
-        config.min_plane_inliers,
-        config.min_target_points,
-        config.min_target_extent_m,
-        config.ransac_refine_rounds,
-        config.ransac_local_optimisation,
+        config.ransac.threshold_m,
+        config.ransac.confidence,
+        config.ransac.batch_size,
+        config.ransac.score_points,
+        config.ransac.min_inliers,
+        config.board.min_target_points,
+        config.board.min_target_extent_m,
+        config.ransac.refine_rounds,
+        config.ransac.local_optimisation,
         selection,
         max_hand_distance,
-        config.board_face_tolerance_m,
-        config.board_min_cut_m,
-        config.board_core_neighbours if selection else 0,
+        config.board.face_tolerance_m,
+        config.board.min_cut_m,
+        config.board.core_neighbours if selection else 0,
         hand_exclusion,
         origin,
-        config.board_behind_depth_m,
-        config.board_behind_pixels,
+        config.board.behind_depth_m,
+        config.board.behind_pixels,
         cos_edge_on,
-        config.board_edge_on_link_px,
-        config.board_edge_on_min_width_m,
-        config.board_thin_jump_m,
-        config.board_thin_px,
-        config.board_edge_on_margin_m,
+        config.board.edge_on_link_px,
+        config.board.edge_on_min_width_m,
+        config.board.thin_jump_m,
+        config.board.thin_px,
+        config.board.edge_on_margin_m,
     )
     if lap is not None:
         lap("ransac")

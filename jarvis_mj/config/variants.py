@@ -9,8 +9,8 @@ built-ins live in ``jarvis_mj/config/variants/*.toml``; a user's own is a TOML f
     description = "What it changes and why."
     departs = "§4.2"            # optional: the row of the paper -> code table it measures
 
-    [perception]
-    plane_filter = false
+    [perception.filters]        # a section of the config is a sub-table
+    plane = false
 
     [controller]
     use_hand_sphere = false

@@ -11,7 +11,7 @@ The expected safe behaviour of each fault, and the test that shows it
 
 * skeleton outlier bursts (a joint jumps into the head for up to 3 frames): rejected by the
   perception skeleton filter; the robot carries on. Dropouts up to 1 s: perception holds the last
-  skeleton for ``skeleton_hold_s`` (0.5 s); a longer loss makes the controller BACK_OFF with
+  skeleton for ``filters.skeleton_hold_s`` (0.5 s); a longer loss makes the controller BACK_OFF with
   reason ``perception_lost``; when tracking returns it approaches again and completes.
 * ``depth_drop_rate_hz`` / ``stale_frame_rate_hz``: camera frames lost, or repeated with their
   old stamp (not re-processed) -> the controller holds on its last perception for up to

@@ -159,7 +159,7 @@ class Scorer:
         z /= np.linalg.norm(z)
         plane = Plane(normal=normal, offset=-float(normal @ pts[0]), inlier_count=len(pts))
         query = grasp_query_point(
-            plane, elbow, hand, z, pts, cfg.extension_factor, cfg.grasp_reach_margin_m
+            plane, elbow, hand, z, pts, cfg.grasp.extension_factor, cfg.grasp.reach_margin_m
         )
         edge = pts[np.argmin(np.linalg.norm(pts - query, axis=1))]
         return edge - self.insertion_depth_m * z

@@ -87,7 +87,9 @@ def test_a_variant_changes_the_robot_never_the_world() -> None:
     out = apply_variant(spec, "no_hand_sphere")
     assert out.variant == "no_hand_sphere"
     # The variant's tables overlay the scenario's built configs: its fields, nothing else.
-    assert out.perception == dataclasses.replace(spec.perception, hand_sphere=False)
+    assert out.perception == spec.perception.replace(
+        hand=spec.perception.hand.replace(sphere=False)
+    )
     assert out.controller == dataclasses.replace(
         spec.controller, standoff_m=0.12, use_hand_sphere=False
     )
@@ -99,11 +101,11 @@ def test_a_variant_changes_the_robot_never_the_world() -> None:
 
 def test_episode_builds_the_variants_configs() -> None:
     ep = build_episode("nominal", 1, variant="no_hand_sphere")
-    assert ep.perceiver.config.hand_sphere is False
+    assert ep.perceiver.config.hand.sphere is False
     assert ep.controller.config.use_hand_sphere is False
     assert ep.spec.variant == "no_hand_sphere"
     base = build_episode("nominal", 1)
-    assert base.spec.variant == DEFAULT_VARIANT and base.perceiver.config.hand_sphere is True
+    assert base.spec.variant == DEFAULT_VARIANT and base.perceiver.config.hand.sphere is True
     assert ep.spec.human == base.spec.human and ep.spec.scene == base.spec.scene
 
 

@@ -11,14 +11,13 @@ estimated from the tracked forearm (``perception.skeleton.hand_length``) give th
 from __future__ import annotations
 
 import collections
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 from synth import angle_deg, make_adult_hand_scene
 
-from perception import Perceiver, PerceptionConfig, PerceptionError, Status
+from perception import FiltersConfig, Perceiver, PerceptionConfig, PerceptionError, Status
 from perception.segment import hand_tolerances
 from perception.skeleton import (
     FOREARM_PER_STATURE,
@@ -27,7 +26,7 @@ from perception.skeleton import (
     hand_length,
 )
 
-CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), plane_filter=False)
+CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), filters=FiltersConfig(plane=False))
 STATURES = (1.50, 1.72, 1.95)
 
 
@@ -58,24 +57,24 @@ def test_hand_tolerances_grow_with_the_hand_only_when_asked() -> None:
     assert d_short == pytest.approx(0.4 * hand_length(e, short))
     assert d_tall == pytest.approx(0.4 * hand_length(e, tall)) and d_tall > d_short > 0.06
     assert x_tall == pytest.approx(0.25 * hand_length(e, tall)) and x_tall > x_short
-    fixed = dataclasses.replace(CFG, hand_scaled_tolerances=False)
+    fixed = CFG.replace(board=CFG.board.replace(hand_scaled_tolerances=False))
     assert hand_tolerances(fixed, e, tall) == (0.04, 0.04)
     assert hand_tolerances(CFG, None, None) == (0.04, 0.04)
-    small = dataclasses.replace(CFG, board_max_hand_distance_hands=0.1)
+    small = CFG.replace(board=CFG.board.replace(max_hand_distance_hands=0.1))
     assert hand_tolerances(small, e, short)[0] == 0.04  # the metre value is a floor
 
 
 @pytest.mark.parametrize(
     "field, value",
     [
-        ("board_max_hand_distance_hands", -0.1),
-        ("board_hand_exclusion_hands", math.nan),
+        ("max_hand_distance_hands", -0.1),
+        ("hand_exclusion_hands", math.nan),
         ("hand_scaled_tolerances", 1),
     ],
 )
 def test_new_fields_are_validated(field: str, value: object) -> None:
     with pytest.raises(PerceptionError, match=field):
-        dataclasses.replace(CFG, **{field: value})
+        CFG.replace(board=CFG.board.replace(**{field: value}))
 
 
 def _run(cfg: PerceptionConfig, stature: float, seeds: range, **scene):
@@ -108,7 +107,7 @@ def test_adult_hands_give_the_board(stature: float) -> None:
 def test_fixed_tolerances_miss_the_adult_board(stature: float) -> None:
     """The failure the scaled tolerances fix: with the fixed 4 cm ones nearly every frame is
     NOT_A_BOARD or takes the palm's face (measured: 19-20 of 20)."""
-    fixed = dataclasses.replace(CFG, hand_scaled_tolerances=False)
+    fixed = CFG.replace(board=CFG.board.replace(hand_scaled_tolerances=False))
     normal, _, misses = _run(fixed, stature, range(20))
     wrong = sum(misses.values()) + int(np.sum(normal >= 3.0))
     assert wrong >= 16, (wrong, misses, normal)

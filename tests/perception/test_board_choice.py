@@ -9,15 +9,13 @@ far-edge rule on the part of the board inside the AoI (``HandScene.true_grasp_po
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from synth import angle_deg, make_hand_scene
 
-from perception import Perceiver, PerceptionConfig, Status
+from perception import FiltersConfig, Perceiver, PerceptionConfig, Status
 
-CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), plane_filter=False)
+CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), filters=FiltersConfig(plane=False))
 FRAMES = 120
 
 
@@ -62,7 +60,7 @@ def test_small_boards_are_not_the_palm(size: tuple[float, float]) -> None:
 def test_the_paper_takes_the_palm_where_ours_does_not() -> None:
     """The switch off (the paper's largest plane) fails on these frames: the selection is what
     makes the difference, not the frames being easy."""
-    paper = dataclasses.replace(CFG, board_selection=False)
+    paper = CFG.replace(board=CFG.board.replace(selection=False))
     seeds = range(200, 230)
     bad = 0
     for seed in seeds:
@@ -86,7 +84,7 @@ def test_strided_sampling_keeps_the_accuracy_of_every_pixel() -> None:
     """At 0.9 m the crop samples every other pixel (a quarter of the points) and finds the
     grasp's edge point again at full resolution: per frame the grasp is within 2 mm of the
     every-pixel one, and the p95 errors within 0.5 mm and 0.2°."""
-    full = dataclasses.replace(CFG, aoi_sample_spacing_m=0.0)
+    full = CFG.replace(aoi=CFG.aoi.replace(sample_spacing_m=0.0))
     seeds = range(300, 330)
     n_s, g_s = _errors(CFG, seeds, camera_distance_m=0.9)
     n_f, g_f = _errors(full, seeds, camera_distance_m=0.9)
@@ -115,10 +113,10 @@ def test_candidates_are_reported_and_the_board_reaches_furthest() -> None:
     box = aoi_box(
         sk.elbow,
         sk.hand,
-        CFG.aoi_size_m,
-        CFG.aoi_offset_m,
+        CFG.aoi.size_m,
+        CFG.aoi.offset_m,
         np.array(CFG.world_up),
-        CFG.aoi_max_vertical_offset_m,
+        CFG.aoi.max_vertical_offset_m,
     )
     cloud = crop_aoi(sc.frame, box, CFG.depth_min_m, CFG.depth_max_m)
     assert cloud is not None
@@ -133,7 +131,7 @@ def test_candidates_are_reported_and_the_board_reaches_furthest() -> None:
     )
     assert seg is not None and seg.status is Status.OK and seg.candidates is not None
     rows = seg.candidates[~np.isnan(seg.candidates[:, 0])]
-    assert 1 <= len(rows) <= CFG.board_candidates
+    assert 1 <= len(rows) <= CFG.board.candidates
     boards = rows[rows[:, 0] == kernels.VERDICT_BOARD]
     chosen = int(np.count_nonzero(seg.mask))
     assert chosen == int(boards[np.argmax(boards[:, 3]), 1])

@@ -3,12 +3,10 @@
 A board within a few degrees of edge-on to the camera shows a sliver one or two pixels
 wide, broken by the sensor's dropout next to depth jumps; RANSAC seldom draws three of its
 points and a plane through the camera cannot be told from any band of pixels by its
-inliers (``PerceptionConfig.board_edge_on``).
+inliers (``PerceptionConfig.board.edge_on``).
 """
 
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 import pytest
@@ -16,11 +14,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from synth import angle_deg, make_hand_scene
 
-from perception import Perceiver, PerceptionConfig, Status
+from perception import FiltersConfig, Perceiver, PerceptionConfig, Status
 from perception import _segment_kernels as kernels
 from perception.segment import BoardSegment
 
-CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), plane_filter=False)
+CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), filters=FiltersConfig(plane=False))
 ORIGIN = np.zeros(3)
 
 
@@ -96,7 +94,7 @@ def test_edge_on_boards_are_found_where_the_planes_miss_them() -> None:
     seeds = range(20)
     good = lambda rs: sum(n < 5.0 and g < 0.03 for _, n, g in rs)  # noqa: E731
     ours = good(_edge_on_frames(CFG, seeds))
-    off = good(_edge_on_frames(dataclasses.replace(CFG, board_edge_on=False), seeds))
+    off = good(_edge_on_frames(CFG.replace(board=CFG.board.replace(edge_on=False)), seeds))
     assert ours >= 8, ours
     assert off <= 2, off
 
@@ -104,7 +102,7 @@ def test_edge_on_boards_are_found_where_the_planes_miss_them() -> None:
 def test_the_frames_away_from_edge_on_are_unchanged() -> None:
     """The candidate is looked for after the planes, among points no candidate took: on the
     accuracy frames (never within 30° of edge-on) the results are the same without it."""
-    off = dataclasses.replace(CFG, board_edge_on=False)
+    off = CFG.replace(board=CFG.board.replace(edge_on=False))
     for seed in range(40):
         sc = make_hand_scene(seed)
         a = Perceiver(CFG).update(sc.frame, sc.skeleton)
@@ -132,11 +130,11 @@ def test_a_board_missed_for_a_moment_is_not_replaced_by_a_surface_reaching_less_
     board = _segment([0.0, 0.0, 1.0], 0.15)
     hand = _segment([1.0, 0.0, 0.0], 0.04)  # turned 90°, reaching less far
     assert not p._board_lost(board, 0.0)
-    assert p._board_lost(hand, 0.1)  # within board_switch_hold_s
+    assert p._board_lost(hand, 0.1)  # within board.switch_hold_s
     assert p._board_lost(hand, 0.25)
     assert not p._board_lost(board, 0.3)  # the board again
     assert not p._board_lost(_segment([0.0, 0.2, 1.0], 0.14), 0.35)  # turned a little
     assert not p._board_lost(_segment([1.0, 0.0, 0.0], 0.2), 0.4)  # reaching further
     assert not p._board_lost(hand, 0.8)  # the last board was 0.4 s ago: taken
-    off = Perceiver(dataclasses.replace(CFG, board_switch_hold_s=0.0))
+    off = Perceiver(CFG.replace(board=CFG.board.replace(switch_hold_s=0.0)))
     assert not off._board_lost(board, 0.0) and not off._board_lost(hand, 0.1)

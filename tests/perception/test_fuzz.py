@@ -18,11 +18,15 @@ import time
 import numpy as np
 
 from perception import (
+    BoardConfig,
     CameraIntrinsics,
     DepthFrame,
+    FiltersConfig,
+    HandConfig,
     Perceiver,
     PerceptionConfig,
     PerceptionResult,
+    RansacConfig,
     Skeleton,
     Status,
 )
@@ -190,13 +194,16 @@ def _junk(rng: np.random.Generator, width: int, height: int, stamp: float):
 
 
 def _config(rng: np.random.Generator) -> PerceptionConfig:
+    # drawn in this order (the generator's stream goes on to the frames)
+    skeleton, plane, sphere = (bool(rng.random() < 0.7) for _ in range(3))
+    min_target_points = int(rng.choice([10, 50]))
+    min_inliers = int(rng.choice([10, 30]))
     return PerceptionConfig(
         robot_reference=(0.0, 0.0, 0.0),
-        skeleton_filter=bool(rng.random() < 0.7),
-        plane_filter=bool(rng.random() < 0.7),
-        hand_sphere=bool(rng.random() < 0.7),
-        min_target_points=int(rng.choice([10, 50])),
-        min_plane_inliers=int(rng.choice([10, 30])),
+        filters=FiltersConfig(skeleton=skeleton, plane=plane),
+        hand=HandConfig(sphere=sphere),
+        board=BoardConfig(min_target_points=min_target_points),
+        ransac=RansacConfig(min_inliers=min_inliers),
     )
 
 
@@ -318,7 +325,9 @@ def test_grasp_stays_in_the_aoi_at_grazing_view() -> None:
         depth_m=depth.astype(np.float32), intrinsics=intr, world_from_camera=pose, stamp_s=0.0
     )
     config = PerceptionConfig(
-        robot_reference=(0.0, 0.0, 0.0), min_target_points=10, min_plane_inliers=10
+        robot_reference=(0.0, 0.0, 0.0),
+        board=BoardConfig(min_target_points=10),
+        ransac=RansacConfig(min_inliers=10),
     )
     result = Perceiver(config).update(frame, Skeleton(elbow=elbow, hand=hand, stamp_s=0.0))
     assert result.ok and result.grasp is not None and result.aoi is not None

@@ -8,15 +8,13 @@ ever lies outside the AoI.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from synth import INTRINSICS, angle_deg, look_at, make_hand_scene
 
-from perception import DepthFrame, Perceiver, PerceptionConfig, Skeleton, Status
+from perception import DepthFrame, FiltersConfig, Perceiver, PerceptionConfig, Skeleton, Status
 
-CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), plane_filter=False)
+CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), filters=FiltersConfig(plane=False))
 
 
 def _check_board_or_not(sc, r) -> None:
@@ -75,7 +73,7 @@ def test_wall_behind_gives_the_board(behind: float) -> None:
 def test_the_paper_takes_the_bench() -> None:
     """With the selection off (the largest plane is the board) the bench wins often: the
     frames above are not easy ones."""
-    paper = dataclasses.replace(CFG, board_selection=False)
+    paper = CFG.replace(board=CFG.board.replace(selection=False))
     wrong = 0
     for seed in range(400, 420):
         sc = make_hand_scene(seed, bench_below_m=0.08)
@@ -134,28 +132,28 @@ def test_fuzz_planes_filling_the_aoi_are_not_boards() -> None:
             assert np.all(np.abs(r.grasp.position - r.aoi.center) <= r.aoi.half_size + 1e-12)
     print(f"\n{ {s.name: k for s, k in counts.items()} }")
     # measured: 280 NOT_A_BOARD, 20 OK of 300 (the OK ones' grasps inside the AoI); 287 and 13
-    # with the fixed 4 cm hand tolerances (hand_scaled_tolerances=False)
+    # with the fixed 4 cm hand tolerances (board.hand_scaled_tolerances=False)
     assert counts.get(Status.NOT_A_BOARD, 0) >= 270, counts
 
 
 def test_paper_switches_are_validated_and_change_the_result() -> None:
-    with pytest.raises(ValueError, match=r"grasp_rule must be one of 'far_edge', 'nearest_point'"):
-        dataclasses.replace(CFG, grasp_rule="nearest")
-    for name in ("ransac_local_optimisation", "board_selection"):
+    with pytest.raises(ValueError, match=r"rule must be one of 'far_edge', 'nearest_point'"):
+        CFG.replace(grasp=CFG.grasp.replace(rule="nearest"))
+    for section, name in (("ransac", "local_optimisation"), ("board", "selection")):
         with pytest.raises(ValueError, match=f"{name} must be a bool"):
-            dataclasses.replace(CFG, **{name: 1})
-    with pytest.raises(ValueError, match=r"board_candidates must be an integer in \[1, 8\]"):
-        dataclasses.replace(CFG, board_candidates=0)
+            CFG.replace(**{section: getattr(CFG, section).replace(**{name: 1})})
+    with pytest.raises(ValueError, match=r"candidates must be an integer in \[1, 8\]"):
+        CFG.replace(board=CFG.board.replace(candidates=0))
     sc = make_hand_scene(7, board_size_m=(0.12, 0.08), camera_distance_m=1.2)
     ours = Perceiver(CFG).update(sc.frame, sc.skeleton)
-    nearest = Perceiver(dataclasses.replace(CFG, grasp_rule="nearest_point")).update(
+    nearest = Perceiver(CFG.replace(grasp=CFG.grasp.replace(rule="nearest_point"))).update(
         sc.frame, sc.skeleton
     )
     assert ours.ok and nearest.ok
     # eq. 7 verbatim returns one of the target points, unconditioned
     assert np.any(np.all(nearest.target_points == nearest.grasp.position, axis=1))
     assert not np.array_equal(ours.grasp.position, nearest.grasp.position)
-    plain = Perceiver(dataclasses.replace(CFG, ransac_local_optimisation=False)).update(
+    plain = Perceiver(CFG.replace(ransac=CFG.ransac.replace(local_optimisation=False))).update(
         sc.frame, sc.skeleton
     )
     assert plain.ok and not np.array_equal(plain.plane.normal, ours.plane.normal)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from synth import INTRINSICS, Scene, angle_deg, make_scene
@@ -43,7 +41,7 @@ def test_accuracy_under_noise_and_outliers(seed: int, roll_deg: float) -> None:
     )
     assert 1.0 - on_board.mean() >= 0.3
     assert angle_deg(r.plane.normal, b.normal) < 1.0
-    truth = sc.true_grasp_point(CFG.extension_factor, CFG.grasp_reach_margin_m)
+    truth = sc.true_grasp_point(CFG.grasp.extension_factor, CFG.grasp.reach_margin_m)
     assert np.linalg.norm(r.grasp.position - truth) < 3e-3
     rot = r.grasp.rotation
     np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-9)
@@ -109,7 +107,7 @@ def test_skeleton_degenerate_and_nan() -> None:
 def test_too_small_board() -> None:
     # make_scene's board starts 1.5 cm from the hand point, inside the hand exclusion (its
     # fixed and its hand-scaled radius both turned off)
-    cfg = dataclasses.replace(CFG, board_hand_exclusion_m=0.0, board_hand_exclusion_hands=0.0)
+    cfg = CFG.replace(board=CFG.board.replace(hand_exclusion_m=0.0, hand_exclusion_hands=0.0))
     r = _run(make_scene(2, board_size_m=(0.02, 0.02), hand=False), cfg)
     assert r.status is Status.TARGET_TOO_SMALL and r.grasp is None
     assert r.plane is not None
@@ -166,16 +164,16 @@ def test_wrong_inputs_raise_value_error() -> None:
 def test_config_validation_names_field_and_range() -> None:
     with pytest.raises(ValueError, match=r"robot_reference must be a \(3,\)"):
         PerceptionConfig(robot_reference=(0.0, 0.0))
-    with pytest.raises(ValueError, match=r"aoi_size_m must be a finite number > 0; got -1"):
-        dataclasses.replace(CFG, aoi_size_m=-1.0)
-    with pytest.raises(ValueError, match=r"ransac_confidence must be in \(0, 1\)"):
-        dataclasses.replace(CFG, ransac_confidence=1.0)
+    with pytest.raises(ValueError, match=r"size_m must be a finite number > 0; got -1"):
+        CFG.replace(aoi=CFG.aoi.replace(size_m=-1.0))
+    with pytest.raises(ValueError, match=r"confidence must be in \(0, 1\)"):
+        CFG.replace(ransac=CFG.ransac.replace(confidence=1.0))
     with pytest.raises(ValueError, match=r"depth_max_m must be > depth_min_m"):
-        dataclasses.replace(CFG, depth_max_m=0.1)
-    with pytest.raises(ValueError, match=r"ransac_max_iterations must be an integer >= 1"):
-        dataclasses.replace(CFG, ransac_max_iterations=0.5)
-    with pytest.raises(ValueError, match="hand_sphere must be a bool"):
-        dataclasses.replace(CFG, hand_sphere=1)
+        CFG.replace(depth_max_m=0.1)
+    with pytest.raises(ValueError, match=r"max_iterations must be an integer >= 1"):
+        CFG.replace(ransac=CFG.ransac.replace(max_iterations=0.5))
+    with pytest.raises(ValueError, match="sphere must be a bool"):
+        CFG.replace(hand=CFG.hand.replace(sphere=1))
     with pytest.raises(TypeError):
         PerceptionConfig((0.0, 0.0, 0.0))  # type: ignore[misc]  # keyword-only
 
@@ -198,7 +196,10 @@ def test_skeleton_outlier_burst_held_over_in_pipeline() -> None:
 
 
 def test_filters_can_be_switched_off() -> None:
-    cfg = dataclasses.replace(CFG, skeleton_filter=False, plane_filter=False, hand_sphere=False)
+    cfg = CFG.replace(
+        filters=CFG.filters.replace(skeleton=False, plane=False),
+        hand=CFG.hand.replace(sphere=False),
+    )
     sc = make_scene(5)
     r = _run(sc, cfg)
     assert r.ok and r.hand_sphere is None
