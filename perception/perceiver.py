@@ -1,6 +1,7 @@
-"""The perception pipeline: :class:`PerceptionConfig` and :class:`Perceiver` (paper §3–4.3).
+"""The perception pipeline: :class:`Perceiver` (paper §3–4.3), its parameters a
+:class:`~perception.config.PerceptionConfig`.
 
-One :meth:`Perceiver.update` per depth frame:
+One :meth:`Perceiver.update` per depth frame, each stage a method of its own:
 
 1. skeleton filter (:class:`~perception.skeleton.SkeletonFilter`) → ``NO_SKELETON``;
 2. forearm length check → ``DEGENERATE_SKELETON``; forearm capsule and hand sphere
@@ -23,10 +24,17 @@ from __future__ import annotations
 import copy
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 
-from perception.aoi import aoi_box, check_self_mask, crop_aoi_unchecked, crop_near_unchecked
+from perception.aoi import (
+    AoiCloud,
+    aoi_box,
+    check_self_mask,
+    crop_aoi_unchecked,
+    crop_near_unchecked,
+)
 from perception.config import PerceptionConfig
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
@@ -239,120 +247,194 @@ class Perceiver:
         Raises:
             PerceptionError (a ValueError): malformed arguments only.
         """
-        t_start = time.perf_counter()
-        if not isinstance(frame, DepthFrame):
-            raise PerceptionError(f"frame must be a DepthFrame; got {type(frame).__name__}")
-        if not isinstance(skeleton, Skeleton):
-            raise PerceptionError(f"skeleton must be a Skeleton; got {type(skeleton).__name__}")
-        check_self_mask(self_mask, frame.depth_m.shape)
-        cfg = self.config
-        timings: dict[str, float] = {}
-        clock = [t_start]
+        clock = _StageClock()
+        _check_update_args(frame, skeleton, self_mask)
+        found: dict[str, object] = {}  # the result's fields, as the stages find them
 
-        def lap(stage: str) -> None:
-            now = time.perf_counter()
-            timings[stage] = (now - clock[0]) * 1e3
-            clock[0] = now
-
-        def done(status: Status, **fields: object) -> PerceptionResult:
-            timings["total"] = (time.perf_counter() - t_start) * 1e3
-            return PerceptionResult(status=status, timings_ms=timings, **fields)  # type: ignore[arg-type]
-
-        # 1. skeleton
-        skel, rejected = self._filtered(skeleton, self._skeleton_filter)
-        lap("skeleton")
+        skel = self._skeleton_stage(skeleton, found)
+        clock.lap("skeleton")
         if skel is None:
-            return done(Status.NO_SKELETON, skeleton_rejected=rejected)
+            return clock.result(Status.NO_SKELETON, found)
+        box = self._arm_stage(skel, found)
+        if isinstance(box, Status):
+            return clock.result(box, found)
+
+        cloud = self._crop_stage(frame, box, self_mask)
+        clock.lap("crop")
+        if cloud is None:
+            return clock.result(Status.AOI_OUT_OF_VIEW, found)
+        found["aoi_points"] = cloud.points
+        if cloud.points.shape[0] < 3:
+            return clock.result(Status.EMPTY_AOI, found)
+
+        seg = self._segment_stage(frame, cloud, box, skel, clock)
+        stage = "segment" if self.segmenter is None else "custom_segment"
+        board = None if seg is None else self._board_of(cloud, seg)
+        if board is None:
+            clock.lap(stage)
+            return clock.result(Status.NO_PLANE, found)
+        found["target_points"] = board.points
+        clock.lap(stage)
+        measured = Plane(normal=board.normal, offset=board.offset, inlier_count=board.n_points)
+        stop = self._board_stage(seg, board, frame.stamp_s)
+        if stop is not None:
+            return clock.result(stop, found | {"plane": measured})
+        plane = self._plane_stage(measured, board)
+        found["plane"] = plane
+
+        grasp = self._grasp_stage(frame, box, plane, board, skel, cloud.stride, self_mask)
+        clock.lap("grasp")
+        return clock.result(Status.OK, found | {"grasp": grasp})
+
+    def _skeleton_stage(self, skeleton: Skeleton, found: dict[str, object]) -> Skeleton | None:
+        """Stage 1: the skeleton filter; the skeleton used (None: NO_SKELETON)."""
+        skel, rejected = self._filtered(skeleton, self._skeleton_filter)
+        found["skeleton_rejected"] = rejected
+        if skel is not None:
+            found["skeleton"] = skel
+        return skel
+
+    def _arm_stage(self, skel: Skeleton, found: dict[str, object]) -> Box | Status:
+        """Stages 2-3: the forearm capsule (published for every later status), the length
+        check (``DEGENERATE_SKELETON``), the hand sphere, the AoI box and the "mine!" cue
+        (``HAND_NOT_OFFERED``). Returns the AoI, or the status to stop with."""
+        cfg = self.config
         elbow, hand = skel.elbow, skel.hand
-        common: dict[str, object] = {"skeleton": skel, "skeleton_rejected": rejected}
         forearm: Capsule = forearm_capsule(elbow, hand, cfg.forearm.radius_m)
-        common["forearm"] = forearm
+        found["forearm"] = forearm
         if is_degenerate(elbow, hand, cfg.forearm.min_length_m):
-            return done(Status.DEGENERATE_SKELETON, **common)
+            return Status.DEGENERATE_SKELETON
         sphere: Sphere | None = None
         if cfg.hand.sphere:
             sphere = hand_sphere(elbow, hand, cfg.hand.sphere_radius_m, cfg.hand.sphere_offset_m)
-        common["hand_sphere"] = sphere
+        found["hand_sphere"] = sphere
         box = aoi_box(
-            elbow, hand, cfg.aoi.size_m, cfg.aoi.offset_m, self._up, cfg.aoi.max_vertical_offset_m
+            elbow,
+            hand,
+            cfg.aoi.size_m,
+            cfg.aoi.offset_m,
+            self._up,
+            cfg.aoi.max_vertical_offset_m,
         )
-        common["aoi"] = box
+        found["aoi"] = box
         if not hand_offered(elbow, hand, self._reference):
-            return done(Status.HAND_NOT_OFFERED, **common)
+            return Status.HAND_NOT_OFFERED
+        return box
 
-        # 2. ROI crop
+    def _crop_stage(
+        self, frame: DepthFrame, box: Box, self_mask: np.ndarray | None
+    ) -> AoiCloud | None:
+        """Stage 4: the AoI's points, strided by ``aoi.sample_spacing_m`` (read again at
+        every pixel when fewer than ``aoi.min_samples``); None: the AoI is out of view."""
+        cfg = self.config
+        depth_min, depth_max = cfg.depth_min_m, cfg.depth_max_m
         cloud = crop_aoi_unchecked(
-            frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask, cfg.aoi.sample_spacing_m
+            frame, box, depth_min, depth_max, self_mask, cfg.aoi.sample_spacing_m
         )
         if cloud is not None and cloud.stride > 1 and cloud.points.shape[0] < cfg.aoi.min_samples:
-            cloud = crop_aoi_unchecked(frame, box, cfg.depth_min_m, cfg.depth_max_m, self_mask)
-        lap("crop")
-        if cloud is None:
-            return done(Status.AOI_OUT_OF_VIEW, **common)
-        common["aoi_points"] = cloud.points
-        if cloud.points.shape[0] < 3:
-            return done(Status.EMPTY_AOI, **common)
+            cloud = crop_aoi_unchecked(frame, box, depth_min, depth_max, self_mask)
+        return cloud
 
-        # 3. plane and board: the paper's heuristic, or the segmenter the user swapped in
+    def _segment_stage(
+        self,
+        frame: DepthFrame,
+        cloud: AoiCloud,
+        box: Box,
+        skel: Skeleton,
+        clock: _StageClock,
+    ) -> np.ndarray | BoardSegment | None:
+        """Stage 5a: the board among the AoI's points: the paper's plane made to pick the
+        board (:func:`perception.segment.segment_board`), or the segmenter the user swapped
+        in. None: no plane."""
         if self.segmenter is None:
-            seg: np.ndarray | BoardSegment | None = segment_board(
+            return segment_board(
                 cloud,
-                cfg,
+                self.config,
                 self.rng,
-                lap,
+                clock.lap,
                 box=box,
-                elbow=elbow,
-                hand=hand,
+                elbow=skel.elbow,
+                hand=skel.hand,
                 camera_origin=frame.world_from_camera[:3, 3].copy(),
             )
-        else:
-            seg = self.segmenter(cloud, cfg, self.rng)
-        stage = "segment" if self.segmenter is None else "custom_segment"
-        if seg is None:
-            lap(stage)
-            return done(Status.NO_PLANE, **common)
+        return self.segmenter(cloud, self.config, self.rng)
+
+    def _board_of(self, cloud: AoiCloud, seg: np.ndarray | BoardSegment) -> _Board | None:
+        """Stage 5b: the board's points, centroid, extent and plane from the segmenter's
+        answer (a mask or a :class:`BoardSegment`); None (NO_PLANE) with fewer than
+        ``ransac.min_inliers`` points.
+
+        Raises:
+            PerceptionError: a custom segmenter's answer is not a mask over the AoI points.
+        """
         mask = seg.mask if isinstance(seg, BoardSegment) else np.asarray(seg)
         if mask.shape != (cloud.points.shape[0],) or mask.dtype != np.bool_:
             raise PerceptionError(
                 f"segmenter must return a ({cloud.points.shape[0]},) bool mask over the AoI "
                 f"points, a BoardSegment or None; got {mask.dtype} {mask.shape}"
             )
+        min_inliers = self.config.ransac.min_inliers
         if self.segmenter is None and isinstance(seg, BoardSegment):
             # segment_board's own arrays: one compiled pass, no checks needed
             normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
             target, centroid, extent = board_points_unchecked(cloud.points, mask, in_plane)
+            if target.shape[0] < min_inliers:
+                return None
         else:
             target = cloud.points[mask]
-            if target.shape[0] >= cfg.ransac.min_inliers:
-                if isinstance(seg, BoardSegment):
-                    normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
-                else:
-                    normal, offset, in_plane = fit_plane_trimmed(target)
-                extent = planar_extent(target, in_plane)
-                centroid = centroid_unchecked(target)
-        if target.shape[0] < cfg.ransac.min_inliers:
-            lap(stage)
-            return done(Status.NO_PLANE, **common)
-        common["target_points"] = target
-        lap(stage)
-        measured = Plane(normal=normal, offset=offset, inlier_count=target.shape[0])
+            if target.shape[0] < min_inliers:
+                return None
+            if isinstance(seg, BoardSegment):
+                normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
+            else:
+                normal, offset, in_plane = fit_plane_trimmed(target)
+            extent = planar_extent(target, in_plane)
+            centroid = centroid_unchecked(target)
+        return _Board(target, centroid, extent, normal, offset)
+
+    def _board_stage(
+        self, seg: np.ndarray | BoardSegment | None, board: _Board, stamp_s: float
+    ) -> Status | None:
+        """Stage 5c: is it a board? ``NOT_A_BOARD`` when the segmenter found none, or another
+        surface than the board taken a moment ago (:meth:`_board_lost`); ``TARGET_TOO_SMALL``
+        below ``board.min_target_points`` (``ransac.min_inliers`` seen edge-on) or
+        ``board.min_target_extent_m``; None: a board."""
+        cfg = self.config
         if isinstance(seg, BoardSegment) and seg.status is Status.NOT_A_BOARD:
-            return done(Status.NOT_A_BOARD, plane=measured, **common)
-        if isinstance(seg, BoardSegment) and self._board_lost(seg, frame.stamp_s):
-            return done(Status.NOT_A_BOARD, plane=measured, **common)
+            return Status.NOT_A_BOARD
+        if isinstance(seg, BoardSegment) and self._board_lost(seg, stamp_s):
+            return Status.NOT_A_BOARD
         edge_on = isinstance(seg, BoardSegment) and seg.edge_on
         min_points = cfg.ransac.min_inliers if edge_on else cfg.board.min_target_points
-        if target.shape[0] < min_points or extent < cfg.board.min_target_extent_m:
-            return done(Status.TARGET_TOO_SMALL, plane=measured, **common)
-        plane = self._plane_filter.update(measured, centroid) if cfg.filters.plane else measured
-        common["plane"] = plane
+        if board.n_points < min_points or board.extent < cfg.board.min_target_extent_m:
+            return Status.TARGET_TOO_SMALL
+        return None
 
-        # 4. grasp (eq. 7 verbatim or the far-edge rule), kept inside the AoI
+    def _plane_stage(self, measured: Plane, board: _Board) -> Plane:
+        """Stage 5d: the plane filter (``filters.plane``), at the board's centroid."""
+        if self.config.filters.plane:
+            return self._plane_filter.update(measured, board.centroid)
+        return measured
+
+    def _grasp_stage(
+        self,
+        frame: DepthFrame,
+        box: Box,
+        plane: Plane,
+        board: _Board,
+        skel: Skeleton,
+        stride: int,
+        self_mask: np.ndarray | None,
+    ) -> GraspFrame:
+        """Stage 6: the grasp frame by ``grasp.rule`` (eq. 7 verbatim or the far-edge rule,
+        coarse to fine on a strided crop), its point kept inside the AoI."""
+        cfg = self.config
+        elbow, hand, target = skel.elbow, skel.hand, board.points
         if cfg.grasp.rule == "nearest_point":
             grasp = nearest_point_grasp_unchecked(
                 plane,
                 target,
-                centroid,
+                board.centroid,
                 elbow,
                 hand,
                 frame.world_from_camera,
@@ -362,7 +444,7 @@ class Perceiver:
             grasp = grasp_frame_unchecked(
                 plane,
                 target,
-                centroid,
+                board.centroid,
                 elbow,
                 hand,
                 frame.world_from_camera,
@@ -370,10 +452,56 @@ class Perceiver:
                 cfg.grasp.extension_factor,
                 cfg.grasp.reach_margin_m,
                 cfg.grasp.edge_band_m,
-                stride=cloud.stride,
+                stride=stride,
             )
-            if cloud.stride > 1:  # coarse to fine: the edge point from every pixel near it
+            if stride > 1:  # coarse to fine: the edge point from every pixel near it
                 grasp = self._refined(frame, box, plane, target, grasp, elbow, hand, self_mask)
-        grasp = clamp_grasp(grasp, box)
-        lap("grasp")
-        return done(Status.OK, grasp=grasp, **common)
+        return clamp_grasp(grasp, box)
+
+
+class _Board(NamedTuple):
+    """The board's points found by stage 5b, and the plane fitted to them."""
+
+    points: np.ndarray
+    """(M, 3) the board's points [m]."""
+    centroid: np.ndarray
+    """(3,) their centroid [m]."""
+    extent: float
+    """Their largest in-plane extent [m]."""
+    normal: np.ndarray
+    """(3,) the plane's unit normal."""
+    offset: float
+    """The plane's offset: ``normal · p + offset = 0`` [m]."""
+
+    @property
+    def n_points(self) -> int:
+        """M, the number of the board's points."""
+        return int(self.points.shape[0])
+
+
+class _StageClock:
+    """Wall time of each stage of one :meth:`Perceiver.update` [ms], and its result."""
+
+    def __init__(self) -> None:
+        self._start = self._last = time.perf_counter()
+        self.timings_ms: dict[str, float] = {}
+
+    def lap(self, stage: str) -> None:
+        """Record the time since the last lap (or the start) as ``stage``'s."""
+        now = time.perf_counter()
+        self.timings_ms[stage] = (now - self._last) * 1e3
+        self._last = now
+
+    def result(self, status: Status, fields: dict[str, object]) -> PerceptionResult:
+        """The update's result with ``fields``, the timings and their ``"total"``."""
+        self.timings_ms["total"] = (time.perf_counter() - self._start) * 1e3
+        return PerceptionResult(status=status, timings_ms=self.timings_ms, **fields)  # type: ignore[arg-type]
+
+
+def _check_update_args(frame: DepthFrame, skeleton: Skeleton, self_mask: np.ndarray | None) -> None:
+    """Raise PerceptionError on malformed :meth:`Perceiver.update` arguments."""
+    if not isinstance(frame, DepthFrame):
+        raise PerceptionError(f"frame must be a DepthFrame; got {type(frame).__name__}")
+    if not isinstance(skeleton, Skeleton):
+        raise PerceptionError(f"skeleton must be a Skeleton; got {type(skeleton).__name__}")
+    check_self_mask(self_mask, frame.depth_m.shape)
