@@ -1,2 +1,3 @@
 """Batches of episodes: evaluation (``evaluate``), where they run (``executors``), the benchmark
-(``benchmark``) and its report (``report``)."""
+(``benchmark``) and its report (``report``), on the statistics of ``stats`` and the figures of
+``plots``."""
