@@ -201,11 +201,19 @@ def test_spec_carries_the_built_configs(tmp_path: Path) -> None:
     assert isinstance(spec.controller, ControllerConfig)
     assert spec.perception.robot_reference == tuple(spec.scene.robot.base_pos)
     assert spec.controller.control_rate_hz == spec.camera_rate_hz
+    assert spec.perception == PerceptionConfig(robot_reference=spec.scene.robot.base_pos)
     assert perception_config(spec) is spec.perception
     assert controller_config(spec) is spec.controller
     own = _write(tmp_path, 'name = "x"\ncamera_rate_hz = 20\n[controller]\ncontrol_rate_hz = 50\n')
     spec = load_scenario(own).sample(np.random.default_rng(0))
     assert spec.controller.control_rate_hz == 50.0  # the scenario's own rate wins
+    sections = _write(tmp_path, 'name = "x"\n[perception.ransac]\nmax_iterations = 100\n')
+    spec = load_scenario(sections).sample(np.random.default_rng(0))
+    assert spec.perception.ransac.max_iterations == 100
+    assert (
+        spec.perception.ransac.threshold_m
+        == PerceptionConfig(robot_reference=(0.0, 0.0, 0.0)).ransac.threshold_m
+    )  # the rest of the section at its defaults
 
 
 # -- the real configs' sections ------------------------------------------------------------
@@ -225,9 +233,15 @@ def test_spec_carries_the_built_configs(tmp_path: Path) -> None:
             "[controller.grasp_set]\nbogus = 1\n",
             "unknown field controller.grasp_set.bogus; accepted fields: ",
         ),
+        (
+            "[perception]\nransac_max_iterations = 100\n",
+            "perception.ransac_max_iterations moved to [perception.ransac] max_iterations",
+        ),
+        ("[perception.ransac]\nmax_iterations = 0\n", "perception.ransac.max_iterations must be"),
+        ("[perception]\nransac = 3\n", "[perception.ransac] must be a table; got 3"),
     ],
 )
-def test_controller_sections_name_their_keys(tmp_path: Path, text: str, message: str) -> None:
+def test_config_sections_name_their_keys(tmp_path: Path, text: str, message: str) -> None:
     path = _write(tmp_path, f'name = "x"\n{text}')
     with pytest.raises(ConfigError) as exc:
         load_scenario(path)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -47,8 +48,19 @@ def test_paper_is_every_paper_departure_undone() -> None:
     paper = load_variant("paper")
     for name in DEPARTURES:
         v = load_variant(name)
-        assert v.perception.items() <= paper.perception.items(), name
-        assert v.controller.items() <= paper.controller.items(), name
+        assert _flat(v.perception).items() <= _flat(paper.perception).items(), name
+        assert _flat(v.controller).items() <= _flat(paper.controller).items(), name
+
+
+def _flat(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A variant's nested tables as ``{"section.key": value}``."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def test_unknown_variant_names_what_is_accepted() -> None:
@@ -111,7 +123,7 @@ def test_episode_builds_the_variants_configs() -> None:
 
 def test_records_carry_their_variant_and_count_once_per_variant(tmp_path: Path) -> None:
     user = tmp_path / "mine.toml"
-    user.write_text('name = "mine"\n[perception]\nplane_filter = false\n')
+    user.write_text('name = "mine"\n[perception.filters]\nplane = false\n')
     out = tmp_path / "r.jsonl"
     assert (
         main(
