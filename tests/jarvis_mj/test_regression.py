@@ -8,12 +8,12 @@ or the test's temp dir). The batch runs in the default (window) sensing mode.
 
 Thresholds. Issue 5's goals are nominal >= 95%; tilted, boards, drift, noisy_skeleton,
 noisy_depth, withdraw >= 90%; withhold and no_release 100% correct behaviour; issues 15-18 add
-cameras, drift_approach, steep and people >= 95%, low_offer >= 90%. Measured (README, "Measured
-figures", plus this batch; "measured" below); steep's 0.975 is 156 of 160 over seeds 1000-1039,
+cameras, drift_approach, steep and people >= 95%, low_offer >= 90%. Measured (docs/figures.md, "Success
+rates and robustness", plus this batch; "measured" below); steep's 0.975 is 156 of 160 over seeds 1000-1039,
 5000-5039, 7000-7039 and 9000-9039 (window sensing, the defaults: the shallow pinch on, the
 wrist branch off). A 0.95 threshold over 40 would fail a system at 0.975 by chance 8% of the
 time, so steep, like boards, is guarded a little below its goal, where the current code clears
-with room (:data:`GOALS` keeps the goals; the README's known limits say which are unmet).
+with room (:data:`GOALS` keeps the goals; docs/limits.md says which are unmet).
 
 How many episodes (issue 14). A system whose true rate is 15 points below a threshold passes
 with probability ``P(K >= ceil(threshold * n))``, ``K ~ Binomial(n, threshold - 0.15)``:
@@ -48,7 +48,7 @@ from jarvis_mj.batch.evaluate import format_table, run_batch, summarize
 SHORTFALL = 0.15  # the drop below a threshold the batch must catch ...
 POWER = 0.90  # ... with at least this probability
 FALSE_ALARM = 0.05  # the most a system at its measured rate may fail by chance
-# scenario: (threshold, episodes, success rate measured: the README's 30 seeds (5000-5029)
+# scenario: (threshold, episodes, success rate measured: docs/figures.md's 30 seeds (5000-5029)
 # and this batch's own seeds (1000+), window sensing, the code of 2026-12-16's last session)
 CASES: dict[str, tuple[float, int, float]] = {
     "nominal": (0.95, 20, 1.00),
