@@ -10,15 +10,30 @@ from types import ModuleType
 
 import pytest
 
-PACKAGES = ("perception", "planner", "jarvis_mj")
+PACKAGES = (
+    "perception",
+    "planner",
+    "planner.grasp_set",
+    "jarvis_mj",
+    "jarvis_mj.sim",
+    "jarvis_mj.robot",
+    "jarvis_mj.robot.camera_check",
+    "jarvis_mj.episode",
+    "jarvis_mj.config",
+    "jarvis_mj.batch",
+)
 
 
 def _imported_public_names(pkg: ModuleType) -> set[str]:
     """The public names bound by ``from ... import ...`` at the top of the package's __init__."""
     tree = ast.parse(Path(pkg.__file__ or "").read_text())
     names: set[str] = set()
-    for node in tree.body:
-        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+    body = list(tree.body)
+    for node in tree.body:  # a lazy package names its exports under `if TYPE_CHECKING:`
+        if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING":
+            body += node.body
+    for node in body:
+        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] in PACKAGES:
             names |= {a.asname or a.name for a in node.names}
     return {n for n in names if not n.startswith("_")}
 
