@@ -1,4 +1,4 @@
-"""The one decorator every compiled perception loop uses (numba ``njit``, cached on disk).
+"""The decorators every compiled perception loop uses (numba ``njit``, cached on disk).
 
 Each stage keeps its compiled loops in a private module beside it, imported only by that
 stage (a loop two stages need lives with the lower one, the stage above imports it):
@@ -34,3 +34,8 @@ from numba import njit
 jit = njit(cache=True, nogil=True, error_model="numpy")
 """``@jit``: numba ``njit`` cached on disk, GIL released, numpy's error model (0/0 is NaN,
 no ``ZeroDivisionError``), no ``fastmath``."""
+
+jit_inline = njit(cache=True, nogil=True, error_model="numpy", inline="always")
+"""``@jit_inline``: ``@jit`` for the steps of one kernel, inlined into it (in numba's IR:
+the same arithmetic): a kernel written as a few named steps compiles as one function,
+as fast as it was written in one piece (``_segment_kernels.select_board``'s steps)."""

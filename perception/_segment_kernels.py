@@ -8,7 +8,10 @@
 * :func:`planar_extent` – the board's largest in-plane extent;
 * :func:`board_points` – the chosen candidate's points, centroid and extent in one pass;
 * :func:`select_board` – the board among several plane candidates (RANSAC, grow, remove,
-  again), each scored for board-likeness against the AoI and the hand (issue 18).
+  again), each scored for board-likeness against the AoI and the hand (issue 18): its
+  steps :func:`_plane_rounds`, :func:`_edge_on_round`, :func:`_mark_behind`,
+  :func:`_choose`; its parameters a :class:`BoardScene` (the AoI and the person) and a
+  :class:`BoardParams` (scalars), its result a :class:`BoardChoice`.
 
 No input checks: the public functions of :mod:`perception.segment` check theirs (and
 :func:`~perception.segment.segment_board` trusts its AoI cloud), then call these.
@@ -25,10 +28,11 @@ results differ fails there).
 from __future__ import annotations
 
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from perception._jit import jit
+from perception._jit import jit, jit_inline
 from perception._ransac_kernels import plane_inliers, principal, ransac_fit, trimmed_fit
 
 
@@ -714,108 +718,313 @@ def _seen_edge_on(
     return abs(normal[0] * dx + normal[1] * dy + normal[2] * dz) / dn < cos_grazing
 
 
-@jit
+class BoardScene(NamedTuple):
+    """Where :func:`select_board` looks for the board: the AoI box and the person, each a
+    (3,) float64 array in the world frame [m]."""
+
+    lo: np.ndarray
+    """The AoI box's lower corner [m]."""
+    hi: np.ndarray
+    """The AoI box's upper corner [m]."""
+    hand: np.ndarray
+    """The tracked hand point [m]."""
+    forearm: np.ndarray
+    """The unit elbow→hand direction."""
+    origin: np.ndarray
+    """The camera's optical centre [m]."""
+
+
+class BoardParams(NamedTuple):
+    """The parameters of :func:`select_board`, scalars only (numba passes the record to the
+    compiled code as it is); :func:`perception.segment.segment_board` fills it from the
+    :class:`~perception.config.PerceptionConfig`."""
+
+    threshold: float
+    """RANSAC inlier slab half-width [m] (``ransac.threshold_m``)."""
+    confidence: float
+    """RANSAC stop confidence (``ransac.confidence``)."""
+    batch: int
+    """RANSAC hypotheses per batch (``ransac.batch_size``)."""
+    score_points: int
+    """Most points a hypothesis is scored on (``ransac.score_points``)."""
+    min_plane_inliers: int
+    """Fewest points of a plane's connected body (``ransac.min_inliers``)."""
+    min_target_points: int
+    """Fewest points of a board (``board.min_target_points``)."""
+    min_extent: float
+    """Smallest in-plane extent of a board [m] (``board.min_target_extent_m``)."""
+    refine_rounds: int
+    """LO-RANSAC re-selection rounds (``ransac.refine_rounds``)."""
+    local_optimisation: bool
+    """Grow the inliers with :func:`grow_board` (``ransac.local_optimisation``)."""
+    selection: bool
+    """Choose the board among candidates (``board.selection``); False: one plane, the paper."""
+    max_hand_distance: float
+    """A board's plane passes within this of the hand [m] (:func:`~perception.segment.hand_tolerances`)."""
+    face_tol: float
+    """Points within this of an AoI face lie on it [m] (``board.face_tolerance_m``)."""
+    min_chord: float
+    """Shortest chord that cuts an AoI face [m] (``board.min_cut_m``)."""
+    core: int
+    """Inlier 8-neighbours of a core pixel, 0: plain components (``board.core_neighbours``)."""
+    hand_exclusion: float
+    """Points within this of the hand join no candidate [m] (:func:`~perception.segment.hand_tolerances`)."""
+    behind_depth: float
+    """Depth off a candidate's plane that hides it [m] (``board.behind_depth_m``)."""
+    behind_pixels: int
+    """Hidden pixels that make a candidate a surface behind (``board.behind_pixels``)."""
+    cos_edge_on: float
+    """cos of ``board.edge_on_deg``; 0: no edge-on candidate."""
+    edge_on_link: int
+    """Gaps linked between thin pixels [px] (``board.edge_on_link_px``)."""
+    edge_on_width: float
+    """Narrowest in-plane spread of an edge-on candidate [m] (``board.edge_on_min_width_m``)."""
+    thin_jump: float
+    """Depth step between surfaces [m] (``board.thin_jump_m``)."""
+    thin_run: int
+    """Thickest thin structure [px] (``board.thin_px``)."""
+    edge_on_margin: float
+    """The edge-on candidate's handicap [m] (``board.edge_on_margin_m``)."""
+
+
+class BoardChoice(NamedTuple):
+    """What :func:`select_board` found."""
+
+    code: int
+    """``SELECT_*``."""
+    mask: np.ndarray
+    """(N,) bool, the chosen candidate's points."""
+    normal: np.ndarray
+    """(3,) its plane's unit normal."""
+    offset: float
+    """Its plane's offset [m] (``normal · p + offset = 0``)."""
+    in_plane: np.ndarray
+    """(3, 2) its principal in-plane axes."""
+    info: np.ndarray
+    """(rounds (+ 1 with the edge-on candidate), ``INFO_COLUMNS``) per candidate made, NaN
+    rows unused."""
+    chosen: int
+    """The chosen candidate's row of ``info``; -1 when none was made."""
+
+
+_Choice = tuple[int, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, int]
+"""A :class:`BoardChoice`'s fields, as the compiled code returns them (numba boxes a
+NamedTuple by calling its class, ~0.5 µs; :func:`select_board` makes it)."""
+
+
+class _Candidates(NamedTuple):
+    """The candidates :func:`select_board` made, a row (slot) each, filled in order."""
+
+    info: np.ndarray
+    """(slots, ``INFO_COLUMNS``) per candidate, NaN rows unused."""
+    label: np.ndarray
+    """(N,) int64, the slot each point went to (-1: none)."""
+    normals: np.ndarray
+    """(slots, 3) plane normals."""
+    offsets: np.ndarray
+    """(slots,) plane offsets [m]."""
+    axes: np.ndarray
+    """(slots, 3, 2) principal in-plane axes."""
+    reaches: np.ndarray
+    """(slots,) reach beyond the hand [m]."""
+
+
 def select_board(
     points: np.ndarray,
     rows: np.ndarray,
     cols: np.ndarray,
     draws: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    hand: np.ndarray,
-    forearm: np.ndarray,
-    threshold: float,
-    confidence: float,
-    batch: int,
-    score_points: int,
-    min_plane_inliers: int,
-    min_target_points: int,
-    min_extent: float,
-    refine_rounds: int,
-    local_optimisation: bool,
-    selection: bool,
-    max_hand_distance: float,
-    face_tol: float,
-    min_chord: float,
-    core: int,
-    hand_exclusion: float,
-    origin: np.ndarray,
-    behind_depth: float,
-    behind_pixels: int,
-    cos_edge_on: float = 0.0,
-    edge_on_link: int = 4,
-    edge_on_width: float = 0.015,
-    thin_jump: float = 0.03,
-    thin_run: int = 3,
-    edge_on_margin: float = 0.03,
-) -> tuple[int, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, int]:
-    """The board among up to ``draws.shape[0]`` plane candidates of the AoI ``points``.
+    scene: BoardScene,
+    params: BoardParams,
+) -> BoardChoice:
+    """The board among up to ``draws.shape[0]`` plane candidates of the AoI ``points``
+    (N, 3), pixels ``rows``, ``cols`` (N,), with the pre-drawn RANSAC triplets ``draws``
+    (rounds, 3, K).
 
-    Round k: RANSAC (``ransac_fit``) on the points no earlier candidate took, with the
-    pre-drawn triplets ``draws[k] % n_left``; its inliers grown into a candidate
-    (:func:`grow_board` with ``refine_rounds``, or with ``local_optimisation`` False the
-    largest component of the plain RANSAC inliers and RANSAC's own least-squares plane;
-    components of the inliers' core, :func:`core_component`, with ``core`` > 0);
-    the candidate's points are removed (with a candidate larger than the AoI or away from
-    the hand, every point in its plane's slab: the other pieces of a bench top or a wall
-    the arm cuts apart) and the next round runs on the rest; a plane whose inliers have no
-    connected body of ``min_plane_inliers`` makes no candidate, its inliers are removed and
-    the next round runs (a bench top grazing the AoI's bottom face). Each
-    candidate gets a verdict (``VERDICT_*``): larger than the AoI (cut by opposite faces
-    of the box ``lo``–``hi``, or by three, along chords of ``min_chord`` or more, within
-    ``face_tol``: :func:`_board_features`), away from the hand
-    (its plane misses ``hand`` by more than ``max_hand_distance``), too small
-    (``min_target_points``, ``min_extent``) or a board. Of the boards, the one reaching
-    furthest beyond the hand along the in-plane ``forearm`` direction is chosen (the board
-    sticks out of the pinch toward the robot; the palm and fingers do not).
+    The plane candidates (:func:`_plane_rounds`) come first, then with ``params.selection``
+    and ``params.cos_edge_on`` > 0 one candidate seen nearly edge-on
+    (:func:`_edge_on_round`); each gets a verdict (``VERDICT_*``). Then a board candidate
+    is *behind* (``VERDICT_BEHIND``) when another board candidate hides it:
+    ``params.behind_pixels`` of its pixels have an image neighbour of that one nearer the
+    camera at ``scene.origin`` and at least ``params.behind_depth`` off its plane
+    (:func:`_mark_behind`; a wall or a bench top behind the board is seen around the
+    board's silhouette, the held board is in front of everything but the fingers on it).
+    Of the boards, the one reaching furthest beyond the hand along the in-plane
+    ``scene.forearm`` direction is chosen (:func:`_choose`: the board sticks out of the
+    pinch toward the robot; the palm and fingers do not).
 
-    Then a board candidate is *behind* (``VERDICT_BEHIND``) when another board candidate
-    hides it: ``behind_pixels`` of its pixels have an image neighbour of that one nearer
-    the camera at ``origin`` and at least ``behind_depth`` off its plane (:func:`_mark_behind`; a wall or a
-    bench top behind the board is seen around the board's silhouette, the held board is
-    in front of everything but the fingers on it).
+    Points within ``params.hand_exclusion`` of the hand point take part in no candidate
+    (the palm lies around the hand point; the board starts beyond the pinch).
 
-    Points within ``hand_exclusion`` of the hand point take part in no candidate (the
-    palm lies around the hand point; the board starts beyond the pinch).
+    With ``params.selection`` False only the first candidate is made, from all the points,
+    and returned as it is (the paper: the largest plane in the AoI is the board).
 
-    With ``selection`` and ``cos_edge_on`` > 0, one more candidate is looked for after the
-    rounds among the points outside the hand exclusion that no candidate took (a plane
-    with no connected body, which removed its inliers from the rounds, may be its sliver):
-    a board seen nearly edge-on (:func:`_edge_on_candidate`:
-    thin pixels linked across ``edge_on_link`` pixels, a plane seen more nearly edge-on
-    than ``cos_edge_on``, ``edge_on_width`` wide both ways), which needs only
-    ``min_plane_inliers`` points to be a board (seen at incidence θ a surface shows cos θ of
-    its face-on pixels). It is judged as the others (column 8 of its row: 1), but as the
-    weaker evidence (tens of points on a plane through the camera, which noise can fake) it
-    must reach ``edge_on_margin`` beyond the hand exclusion to be a board, and ranks by its
-    reach less ``edge_on_margin`` (where the hand's plane is the best other candidate, the
-    board reaches a board's length further).
-
-    With ``selection`` False only the first candidate is made, from all the points, and
-    returned as it is (the paper: the largest plane in the AoI is the board).
-
-    Returns (code ``SELECT_*``, mask (N,) of the chosen candidate, normal, offset, in-plane
-    axes (3, 2), info (rounds + 1, ``INFO_COLUMNS``) per candidate made, NaN rows unused,
-    the chosen one's row, -1 when none was made).
+    The compiled kernel is :func:`_select_board`: numba reads a NamedTuple argument on
+    its slow path (~3 µs a call for these two), so they travel as their fields and the
+    kernel puts them together again.
     """
+    return BoardChoice._make(_select_board(points, rows, cols, draws, *scene, *params))
+
+
+@jit
+def _select_board(
+    points: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    draws: np.ndarray,
+    *fields: Any,
+) -> _Choice:
+    """:func:`select_board`, its ``scene`` and ``params`` given as their ``fields``."""
+    scene = BoardScene(*fields[:5])
+    params = BoardParams(*fields[5:])
+
     n = points.shape[0]
+    selection = params.selection
     rounds = draws.shape[0] if selection else 1
-    edge_on = selection and cos_edge_on > 0.0
+    edge_on = selection and params.cos_edge_on > 0.0
     slots = rounds + 1 if edge_on else rounds
-    info = np.full((slots, INFO_COLUMNS), np.nan)
+    cands = _Candidates(
+        np.full((slots, INFO_COLUMNS), np.nan),
+        np.full(n, -1, np.int64),
+        np.zeros((slots, 3)),
+        np.zeros(slots),
+        np.zeros((slots, 3, 2)),
+        np.zeros(slots),
+    )
     left = np.ones(n, np.bool_)
-    if selection and hand_exclusion > 0.0:
-        r2 = hand_exclusion * hand_exclusion
+    if selection and params.hand_exclusion > 0.0:
+        hand = scene.hand
+        r2 = params.hand_exclusion * params.hand_exclusion
         for i in range(n):
             dx, dy, dz = points[i, 0] - hand[0], points[i, 1] - hand[1], points[i, 2] - hand[2]
             left[i] = dx * dx + dy * dy + dz * dz > r2
     eligible = left.copy()  # the edge-on candidate's: outside the hand, in no candidate
+    made = _plane_rounds(points, rows, cols, draws, rounds, scene, params, left, cands)
+    if edge_on:
+        made = _edge_on_round(points, rows, cols, draws[0], scene, params, eligible, cands, made)
+    if made == 0:
+        empty = np.zeros(n, np.bool_)
+        return SELECT_NO_PLANE, empty, np.zeros(3), 0.0, np.zeros((3, 2)), cands.info, -1
+    boards = 0
+    for k in range(made):
+        boards += cands.info[k, 0] == VERDICT_BOARD
+    if selection and boards > 1:  # one board candidate cannot hide another
+        _mark_behind(
+            points,
+            rows,
+            cols,
+            cands.label,
+            cands.info,
+            made,
+            cands.normals,
+            cands.offsets,
+            scene.origin,
+            params.behind_depth,
+            params.behind_pixels,
+        )
+    return _choose(cands, made, selection, params.edge_on_margin)
+
+
+@jit_inline
+def _verdict(
+    spans: bool,
+    hand_dist: float,
+    n_cand: int,
+    extent: float,
+    reach: float,
+    params: BoardParams,
+    edge_on: bool,
+) -> int:
+    """A candidate's ``VERDICT_*``: larger than the AoI (``spans``), away from the hand
+    (its plane misses it by more than ``params.max_hand_distance``), too small (a plane
+    candidate: ``params.min_target_points``, ``params.min_extent``; the edge-on one: the
+    extent, and its reach short of ``params.hand_exclusion + params.edge_on_margin``) or
+    a board."""
+    if spans:
+        return VERDICT_SPANS
+    if hand_dist > params.max_hand_distance:
+        return VERDICT_AWAY
+    if edge_on:
+        if extent < params.min_extent or reach < params.hand_exclusion + params.edge_on_margin:
+            return VERDICT_SMALL
+    elif n_cand < params.min_target_points or extent < params.min_extent:
+        return VERDICT_SMALL
+    return VERDICT_BOARD
+
+
+@jit_inline
+def _judge(
+    cands: _Candidates,
+    c: int,
+    points: np.ndarray,
+    mask: np.ndarray,
+    n_cand: int,
+    normal: np.ndarray,
+    offset: float,
+    axes: np.ndarray,
+    scene: BoardScene,
+    params: BoardParams,
+    edge_on: bool,
+) -> int:
+    """Row ``c`` of ``cands``: the features (:func:`_board_features`) and the verdict
+    (:func:`_verdict`) of the candidate of the ``mask``-ed ``points`` (``n_cand`` of them)
+    on the plane (``normal``, ``offset``, in-plane ``axes``); returns the verdict."""
+    hand_dist, reach, extent, faces, spans, _ = _board_features(
+        points,
+        mask,
+        normal,
+        offset,
+        axes,
+        scene.lo,
+        scene.hi,
+        scene.hand,
+        scene.forearm,
+        params.face_tol,
+        params.min_chord,
+    )
+    verdict = _verdict(spans, hand_dist, n_cand, extent, reach, params, edge_on)
+    info = cands.info
+    info[c, 0], info[c, 1], info[c, 2], info[c, 3] = verdict, n_cand, hand_dist, reach
+    info[c, 4], info[c, 5], info[c, 6], info[c, 7] = extent, faces, spans, 0.0
+    info[c, 8] = 1.0 if edge_on else 0.0
+    cands.normals[c], cands.offsets[c], cands.axes[c] = normal, offset, axes
+    cands.reaches[c] = reach
+    return verdict
+
+
+@jit_inline
+def _plane_rounds(
+    points: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    draws: np.ndarray,
+    rounds: int,
+    scene: BoardScene,
+    params: BoardParams,
+    left: np.ndarray,
+    cands: _Candidates,
+) -> int:
+    """The plane candidates of :func:`select_board`; returns how many were made.
+
+    Round k: RANSAC (``ransac_fit``) on the points ``left`` (no earlier candidate took
+    them), with the pre-drawn triplets ``draws[k] % n_left``; its inliers grown into a
+    candidate (:func:`grow_board` with ``params.refine_rounds``, or with
+    ``params.local_optimisation`` False the largest component of the plain RANSAC inliers
+    and RANSAC's own least-squares plane; components of the inliers' core,
+    :func:`core_component`, with ``params.core`` > 0); the candidate's points are removed
+    (with a candidate larger than the AoI or away from the hand, every point in its
+    plane's slab: the other pieces of a bench top or a wall the arm cuts apart) and the
+    next round runs on the rest; a plane whose inliers have no connected body of
+    ``params.min_plane_inliers`` makes no candidate, its inliers are removed and the next
+    round runs (a bench top grazing the AoI's bottom face). Each candidate is judged
+    (:func:`_judge`: cut by opposite faces of the box ``scene.lo``–``scene.hi``, or by
+    three, along chords of ``params.min_chord`` or more, within ``params.face_tol``:
+    :func:`_board_features`).
+    """
+    n = points.shape[0]
+    threshold, min_plane_inliers = params.threshold, params.min_plane_inliers
     idx = np.empty(n, np.int64)
-    label = np.full(n, -1, np.int64)  # the candidate each point went to
-    normals = np.zeros((slots, 3))
-    offsets = np.zeros(slots)
-    axes_all = np.zeros((slots, 3, 2))
-    reaches = np.zeros(slots)
+    label = cands.label
     made = 0
     for k in range(rounds):
         m = 0
@@ -833,15 +1042,22 @@ def select_board(
             pts[j, 0], pts[j, 1], pts[j, 2] = points[i, 0], points[i, 1], points[i, 2]
             r_k[j], c_k[j] = rows[i], cols[i]
         trip = draws[k] % m
-        stride = max(1, -(-m // score_points))
+        stride = max(1, -(-m // params.score_points))
         found, normal, offset, inliers, n_in = ransac_fit(
-            pts, trip, stride, threshold, confidence, batch
+            pts, trip, stride, threshold, params.confidence, params.batch
         )
         if not found or n_in < min_plane_inliers:
             break
-        if local_optimisation:
+        if params.local_optimisation:
             cand, n_cand, normal, offset, axes = grow_board(
-                pts, r_k, c_k, inliers, threshold, min_plane_inliers, refine_rounds, core
+                pts,
+                r_k,
+                c_k,
+                inliers,
+                threshold,
+                min_plane_inliers,
+                params.refine_rounds,
+                params.core,
             )
         else:
             cand = largest_component(r_k, c_k, inliers)
@@ -859,22 +1075,8 @@ def select_board(
                 if inliers[j]:
                     left[idx[j]] = False
             continue
-        hand_dist, reach, extent, faces, spans, _ = _board_features(
-            pts, cand, normal, offset, axes, lo, hi, hand, forearm, face_tol, min_chord
-        )
-        if spans:
-            verdict = VERDICT_SPANS
-        elif hand_dist > max_hand_distance:
-            verdict = VERDICT_AWAY
-        elif n_cand < min_target_points or extent < min_extent:
-            verdict = VERDICT_SMALL
-        else:
-            verdict = VERDICT_BOARD
         c = made  # candidates fill the rows in order; a round may make none
-        info[c, 0], info[c, 1], info[c, 2], info[c, 3] = verdict, n_cand, hand_dist, reach
-        info[c, 4], info[c, 5], info[c, 6], info[c, 7] = extent, faces, spans, 0.0
-        info[c, 8] = 0.0
-        normals[c], offsets[c], axes_all[c], reaches[c] = normal, offset, axes, reach
+        verdict = _judge(cands, c, pts, cand, n_cand, normal, offset, axes, scene, params, False)
         for j in range(m):
             if cand[j]:
                 left[idx[j]] = False
@@ -889,67 +1091,75 @@ def select_board(
                     if abs(gap + offset) < threshold:
                         left[idx[j]] = False
         made += 1
-    if edge_on:
-        for i in range(n):  # not the rounds' candidates; what their planes only removed
-            eligible[i] = eligible[i] and label[i] < 0
-        cand, n_cand, normal, offset, axes = _edge_on_candidate(
-            points,
-            rows,
-            cols,
-            eligible,
-            origin,
-            threshold,
-            max(min_plane_inliers, 3),
-            cos_edge_on,
-            edge_on_width,
-            edge_on_link,
-            thin_jump,
-            thin_run,
-            draws[0],
-            confidence,
-            batch,
-        )
-        if n_cand > 0:
-            hand_dist, reach, extent, faces, spans, _ = _board_features(
-                points, cand, normal, offset, axes, lo, hi, hand, forearm, face_tol, min_chord
-            )
-            if spans:
-                verdict = VERDICT_SPANS
-            elif hand_dist > max_hand_distance:
-                verdict = VERDICT_AWAY
-            elif extent < min_extent or reach < hand_exclusion + edge_on_margin:
-                verdict = VERDICT_SMALL
-            else:
-                verdict = VERDICT_BOARD
-            c = made
-            info[c, 0], info[c, 1], info[c, 2], info[c, 3] = verdict, n_cand, hand_dist, reach
-            info[c, 4], info[c, 5], info[c, 6], info[c, 7] = extent, faces, spans, 0.0
-            info[c, 8] = 1.0
-            normals[c], offsets[c], axes_all[c], reaches[c] = normal, offset, axes, reach
-            for i in range(n):
-                if cand[i]:
-                    label[i] = c
-            made += 1
-    if made == 0:
-        empty = np.zeros(n, np.bool_)
-        return SELECT_NO_PLANE, empty, np.zeros(3), 0.0, np.zeros((3, 2)), info, -1
-    boards = 0
-    for k in range(made):
-        boards += info[k, 0] == VERDICT_BOARD
-    if selection and boards > 1:  # one board candidate cannot hide another
-        _mark_behind(
-            points,
-            rows,
-            cols,
-            label,
-            info,
-            made,
-            normals,
-            offsets,
-            origin,
-            behind_depth,
-            behind_pixels,
-        )
+    return made
+
+
+@jit_inline
+def _edge_on_round(
+    points: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    draws: np.ndarray,
+    scene: BoardScene,
+    params: BoardParams,
+    eligible: np.ndarray,
+    cands: _Candidates,
+    made: int,
+) -> int:
+    """The edge-on candidate of :func:`select_board`, after the plane rounds; returns the
+    candidates made so far (``made``, one more when it is found).
+
+    It is looked for among the ``eligible`` points (outside the hand exclusion) that no
+    candidate took (a plane with no connected body, which removed its inliers from the
+    rounds, may be its sliver): a board seen nearly edge-on (:func:`_edge_on_candidate`,
+    with the triplets ``draws`` (3, K): thin pixels linked across ``params.edge_on_link``
+    pixels, a plane seen more nearly edge-on than ``params.cos_edge_on``,
+    ``params.edge_on_width`` wide both ways), which needs only ``params.min_plane_inliers``
+    points to be a board (seen at incidence θ a surface shows cos θ of its face-on pixels).
+    It is judged as the others (column 8 of its row: 1), but as the weaker evidence (tens
+    of points on a plane through the camera, which noise can fake) it must reach
+    ``params.edge_on_margin`` beyond the hand exclusion to be a board (:func:`_verdict`),
+    and ranks by its reach less ``params.edge_on_margin`` (:func:`_choose`; where the
+    hand's plane is the best other candidate, the board reaches a board's length further).
+    """
+    n = points.shape[0]
+    label = cands.label
+    for i in range(n):  # not the rounds' candidates; what their planes only removed
+        eligible[i] = eligible[i] and label[i] < 0
+    cand, n_cand, normal, offset, axes = _edge_on_candidate(
+        points,
+        rows,
+        cols,
+        eligible,
+        scene.origin,
+        params.threshold,
+        max(params.min_plane_inliers, 3),
+        params.cos_edge_on,
+        params.edge_on_width,
+        params.edge_on_link,
+        params.thin_jump,
+        params.thin_run,
+        draws,
+        params.confidence,
+        params.batch,
+    )
+    if n_cand == 0:
+        return made
+    c = made
+    _judge(cands, c, points, cand, n_cand, normal, offset, axes, scene, params, True)
+    for i in range(n):
+        if cand[i]:
+            label[i] = c
+    return made + 1
+
+
+@jit_inline
+def _choose(cands: _Candidates, made: int, selection: bool, edge_on_margin: float) -> _Choice:
+    """The candidate :func:`select_board` returns among the ``made`` ones: a board before a
+    too small one before a rejected one; among boards the one reaching furthest beyond the
+    hand (the edge-on one less ``edge_on_margin``), among the others the largest. Without
+    ``selection`` the first."""
+    info = cands.info
     best = -1
     best_rank = -1  # 0 rejected, 1 too small, 2 board; ties: larger reach (boards) or size
     best_key = -math.inf
@@ -958,13 +1168,15 @@ def select_board(
         if not selection:
             rank, key = 2, 0.0
         elif verdict == VERDICT_BOARD:
-            rank, key = 2, reaches[k] - (edge_on_margin if info[k, 8] == 1.0 else 0.0)
+            rank, key = 2, cands.reaches[k] - (edge_on_margin if info[k, 8] == 1.0 else 0.0)
         elif verdict == VERDICT_SMALL:
             rank, key = 1, info[k, 1]
         else:
             rank, key = 0, info[k, 1]
         if rank > best_rank or (rank == best_rank and key > best_key):
             best, best_rank, best_key = k, rank, key
+    label = cands.label
+    n = label.shape[0]
     best_mask = np.zeros(n, np.bool_)
     for i in range(n):
         best_mask[i] = label[i] == best
@@ -974,7 +1186,7 @@ def select_board(
         best_code = SELECT_TOO_SMALL
     else:
         best_code = SELECT_NOT_A_BOARD
-    best_normal = normals[best].copy()
-    best_offset = offsets[best]
-    best_axes = axes_all[best].copy()
+    best_normal = cands.normals[best].copy()
+    best_offset = cands.offsets[best]
+    best_axes = cands.axes[best].copy()
     return best_code, best_mask, best_normal, best_offset, best_axes, info, best

@@ -208,39 +208,35 @@ def segment_board(
     max_hand_distance, hand_exclusion = hand_tolerances(config, elbow, hand)
     edge_on = config.board.edge_on and config.board.edge_on_deg < 90.0
     cos_edge_on = math.cos(math.radians(config.board.edge_on_deg)) if edge_on else 0.0
+    board = config.board
+    params = _segment_kernels.BoardParams(
+        threshold=config.ransac.threshold_m,
+        confidence=config.ransac.confidence,
+        batch=config.ransac.batch_size,
+        score_points=config.ransac.score_points,
+        min_plane_inliers=config.ransac.min_inliers,
+        min_target_points=board.min_target_points,
+        min_extent=board.min_target_extent_m,
+        refine_rounds=config.ransac.refine_rounds,
+        local_optimisation=config.ransac.local_optimisation,
+        selection=selection,
+        max_hand_distance=max_hand_distance,
+        face_tol=board.face_tolerance_m,
+        min_chord=board.min_cut_m,
+        core=board.core_neighbours if selection else 0,
+        hand_exclusion=hand_exclusion,
+        behind_depth=board.behind_depth_m,
+        behind_pixels=board.behind_pixels,
+        cos_edge_on=cos_edge_on,
+        edge_on_link=board.edge_on_link_px,
+        edge_on_width=board.edge_on_min_width_m,
+        thin_jump=board.thin_jump_m,
+        thin_run=board.thin_px,
+        edge_on_margin=board.edge_on_margin_m,
+    )
+    scene = _segment_kernels.BoardScene(lo=lo, hi=hi, hand=hand_v, forearm=forearm, origin=origin)
     code, mask, normal, offset, in_plane, info, chosen = _segment_kernels.select_board(
-        cloud.points,
-        cloud.rows,
-        cloud.cols,
-        draws,
-        lo,
-        hi,
-        hand_v,
-        forearm,
-        config.ransac.threshold_m,
-        config.ransac.confidence,
-        config.ransac.batch_size,
-        config.ransac.score_points,
-        config.ransac.min_inliers,
-        config.board.min_target_points,
-        config.board.min_target_extent_m,
-        config.ransac.refine_rounds,
-        config.ransac.local_optimisation,
-        selection,
-        max_hand_distance,
-        config.board.face_tolerance_m,
-        config.board.min_cut_m,
-        config.board.core_neighbours if selection else 0,
-        hand_exclusion,
-        origin,
-        config.board.behind_depth_m,
-        config.board.behind_pixels,
-        cos_edge_on,
-        config.board.edge_on_link_px,
-        config.board.edge_on_min_width_m,
-        config.board.thin_jump_m,
-        config.board.thin_px,
-        config.board.edge_on_margin_m,
+        cloud.points, cloud.rows, cloud.cols, draws, scene, params
     )
     if lap is not None:
         lap("ransac")
