@@ -260,7 +260,7 @@ def solve_arm_ik(
             e, jac = err, jacp[:, dadr]
         if np.linalg.norm(e) < 1e-5:
             break
-        dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(len(e)), e)
+        dq = dls_step(jac, e, 0.01)  # λ² = 1e-4
         q = np.clip(q + dq, lo, hi)
     return q, err_pos
 
