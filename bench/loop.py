@@ -12,8 +12,10 @@ its start-up left out), and the wall time per camera cycle of each part of the l
 keys (``overhead_ratio``, ``realtime_factor``, ``workers2_speedup``,
 ``recording_overhead_ratio``) are the default mode's (window); ``window_speedup_vs_full`` is
 the full mode's episode wall over the window mode's; ``ray2_episodes_per_s`` is 2 Ray workers
-on a local instance, its start-up included. Goals (issue 14), fast mode: realtime factor >= 8,
-2-worker speed-up >= 1.8.
+on a local instance, its start-up included. ``window_uncached_*`` time the window cast without the static-cell
+cache and bounding-box culling (``DepthCamera.set_ray_cache(False)``; the same depth), and
+``window_ray_cache_sense_speedup`` is its sensing cost over the cached one's. Goals (issue 29):
+realtime factor >= 10 on one worker, 2-worker speed-up >= 1.9.
 """
 
 from __future__ import annotations
@@ -71,9 +73,12 @@ _NESTED = ("self_filter", "camera_check")
 _PARTS_S = tuple(f"{k}_s" for k in _PARTS)
 
 
-def timed_episode(scenario: str, seed: int, sensing: str) -> tuple[float, float, dict[str, float]]:
+def timed_episode(
+    scenario: str, seed: int, sensing: str, ray_cache: bool = True
+) -> tuple[float, float, dict[str, float]]:
     """Wall and sim time of one episode, and the wall time [s] of each part of the loop in it
-    (timers around the methods; ``other_s`` is the rest: the loop itself, observers' hooks)."""
+    (timers around the methods; ``other_s`` is the rest: the loop itself, observers' hooks).
+    ``ray_cache`` False: window sensing casts every ray against every geom (the same depth)."""
     totals = dict.fromkeys(_PARTS, 0.0)
     originals = {}
     for name, (cls, attr) in _PARTS.items():
@@ -90,6 +95,7 @@ def timed_episode(scenario: str, seed: int, sensing: str) -> tuple[float, float,
         setattr(cls, attr, timed)
     try:
         ep = build_episode(scenario, seed, sensing=sensing)
+        ep.camera.set_ray_cache(ray_cache)
         t0 = time.perf_counter()
         result = ep.run()
         wall = time.perf_counter() - t0
@@ -155,7 +161,16 @@ def measure(sensing: str, reps: int, n: int) -> dict[str, float]:
         / cycles
         for k in (*_PARTS_S, "other_s")
     }
+    out: dict[str, float] = {}
+    if sensing == "window":
+        # The window cast without its static cache and culling, on the same episodes.
+        plain = [timed_episode("nominal", i, sensing, ray_cache=False) for i in range(reps)]
+        plain_sense = float(np.median([p["sense_s"] / p["cycles"] for _, _, p in plain]))
+        out["uncached_sense_ms_per_cycle"] = 1e3 * plain_sense
+        out["uncached_realtime_factor"] = float(np.median([s / w for w, s, _ in plain]))
+        out["ray_cache_sense_speedup"] = 1e3 * plain_sense / per_cycle["sense_ms_per_cycle"]
     return {
+        **out,
         "episode_wall_s": wall,
         "episode_sim_s": sim,
         "physics_sensing_s": base,

@@ -18,6 +18,7 @@ import numpy as np
 
 from jarvis_mj.errors import ConfigError, RenderError
 from jarvis_mj.sim.body import model_handedness
+from jarvis_mj.sim.raycast import WindowCaster, ray_directions
 from jarvis_mj.sim.scene import SceneNames
 from jarvis_mj.window import checked_window
 from perception import CameraIntrinsics, DepthFrame, Skeleton
@@ -186,6 +187,15 @@ class DepthCamera:
         self._rays_optical = np.stack(
             [(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones((height, width))], axis=-1
         )
+        self._caster = WindowCaster(model, self._geomgroup, self._rays_optical, k, self.far_m)
+
+    def set_ray_cache(self, enabled: bool) -> None:
+        """Window sensing with (the default) or without the static-cell cache and the
+        bounding-box culling of :class:`~jarvis_mj.sim.raycast.WindowCaster`: the same depth
+        either way, at a different cost (``bench/loop.py`` times both)."""
+        self._caster = WindowCaster(
+            self.model, self._geomgroup, self._rays_optical, self.intrinsics, self.far_m, enabled
+        )
 
     def render_clean(self, data: mujoco.MjData) -> np.ndarray:
         """Noise-free z-depth (H, W) float32 [m], rows top-down, of the whole image."""
@@ -198,29 +208,15 @@ class DepthCamera:
 
     def cast_clean(self, data: mujoco.MjData, window: tuple[int, int, int, int]) -> np.ndarray:
         """Noise-free z-depth [m] of the pixels in ``window`` (row0, row1, col0, col1) by ray
-        casting: a (row1 - row0, col1 - col0) float32 array, 0 where a ray hits nothing."""
+        casting: a (row1 - row0, col1 - col0) float32 array, 0 where a ray hits nothing
+        (:class:`~jarvis_mj.sim.raycast.WindowCaster`: the static cell cast once per camera
+        pose, moving geoms only where their bounding boxes project)."""
         r0, r1, c0, c1 = checked_window(window, self.height, self.width)
-        pose = world_from_optical(data, self._cam_id)
-        dirs = self._rays_optical[r0:r1, c0:c1].reshape(-1, 3) @ pose[:3, :3].T
-        n = dirs.shape[0]
-        dist = np.empty(n)
-        geomid = np.empty(n, dtype=np.int32)
-        mujoco.mj_multiRay(
-            self.model,
-            data,
-            pose[:3, 3].copy(),
-            dirs.reshape(-1),
-            self._geomgroup,
-            1,
-            -1,
-            geomid,
-            dist,
-            None,
-            n,
-            self.far_m,
+        dist = self._caster.distances(
+            data, world_from_optical(data, self._cam_id), (r0, r1, c0, c1)
         )
-        dist[(geomid < 0) | (dist >= 0.999 * self.far_m)] = 0.0
-        return dist.astype(np.float32).reshape(r1 - r0, c1 - c0)
+        dist[(dist < 0) | (dist >= 0.999 * self.far_m)] = 0.0
+        return dist.astype(np.float32)
 
     def measure_pixels(
         self,
@@ -255,7 +251,7 @@ class DepthCamera:
         if n == 0:
             return np.zeros(0, dtype=np.float32)
         pose = world_from_optical(data, self._cam_id)
-        dirs = self._rays_optical[r, c] @ pose[:3, :3].T
+        dirs = ray_directions(self._rays_optical[r, c], pose)
         dist = np.empty(n)
         geomid = np.empty(n, dtype=np.int32)
         mujoco.mj_multiRay(
