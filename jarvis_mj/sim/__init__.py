@@ -1,6 +1,7 @@
 """The simulated world: the cell and the person's body (``scene``, ``body``), the person's
 behaviour (``human``), the physics step with the world's own rules (``world``) and the sensors
-a real robot would have (``sensors``: depth camera, skeleton tracker)."""
+a real robot would have (``sensors``: depth camera, skeleton tracker; ``raycast``: the window
+sensor's exact, cached ray cast)."""
 
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ from jarvis_mj.sim.human import (
     place_board_in_hand,
     solve_arm_ik,
 )
+from jarvis_mj.sim.raycast import WindowCaster, ray_directions
 from jarvis_mj.sim.scene import (
     BOARD_SHAPES,
     BoardConfig,
@@ -90,6 +92,7 @@ __all__ = [
     "SeatedDimensions",
     "SkeletonNoise",
     "SkeletonTracker",
+    "WindowCaster",
     "World",
     "board_samples",
     "board_world_rotation",
@@ -106,6 +109,7 @@ __all__ = [
     "model_posture",
     "offer_problem",
     "place_board_in_hand",
+    "ray_directions",
     "robot_spec",
     "seated_dimensions",
     "solve_arm_ik",
