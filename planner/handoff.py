@@ -21,6 +21,7 @@ from perception import GraspFrame, PerceptionResult, Status
 from planner.config import ControllerConfig
 from planner.grasp_pose import GripperAxes, grasp_tcp_pose, pregrasp_position
 from planner.rotations import angle_between
+from planner.small import norm
 from planner.target_filter import GraspTargetFilter
 from planner.transitions import TRANSITIONS, Transition, mermaid, rows_of
 from planner.types import Phase, Reason
@@ -292,7 +293,7 @@ class HandoffMachine:
         v_edge = float(dt @ (edges - edges.mean())) / float(dt @ dt)
         v_centroid = dt @ (centroids - centroids.mean(axis=0)) / float(dt @ dt)
         across = v_centroid - float(v_centroid @ axis) * axis
-        return math.hypot(v_edge, float(np.linalg.norm(across)))
+        return math.hypot(v_edge, norm(across))
 
     def _offer_settled(self) -> bool:
         """The perceived grasp stayed within ``offer_settle_m`` of its latest position for
@@ -301,7 +302,7 @@ class HandoffMachine:
         if not track or track[-1][0] - track[0][0] < SETTLE_SPAN_FRACTION * cfg.offer_settle_s:
             return cfg.offer_settle_s == 0.0
         latest = track[-1][1]
-        return all(float(np.linalg.norm(p - latest)) <= cfg.offer_settle_m for _, p in track)
+        return all(norm(p - latest) <= cfg.offer_settle_m for _, p in track)
 
     # --- one cycle ------------------------------------------------------------------------
 
@@ -344,7 +345,7 @@ class HandoffMachine:
     # --- measures the guards share ----------------------------------------------------------
 
     def _errors(self, k: Cycle) -> tuple[float, float]:
-        pos = float(np.linalg.norm(k.tcp_p - self.goal_p))
+        pos = norm(k.tcp_p - self.goal_p)
         return pos, angle_between(k.tcp_r, self.goal_r)
 
     def reached(self, k: Cycle, tight: bool = False) -> bool:
@@ -382,7 +383,7 @@ class HandoffMachine:
         rejected, position = self.attempts.rejected, self.target.position
         if rejected is None or position is None:
             return False
-        return bool(np.linalg.norm(position - rejected) > self.config.new_offer_distance_m)
+        return norm(position - rejected) > self.config.new_offer_distance_m
 
     def wait_cause(self, t: float) -> str:
         """Why no offer is available at ``t`` (:meth:`offer_available`), "" when one is:
@@ -495,7 +496,7 @@ class HandoffMachine:
         return (
             seen.hand is not None
             and latch.hand_to_target_m is not None
-            and float(np.linalg.norm(seen.hand - self.target.position)) - latch.hand_to_target_m
+            and norm(seen.hand - self.target.position) - latch.hand_to_target_m
             > self.config.release_distance_m
         )
 
@@ -550,7 +551,7 @@ class HandoffMachine:
         moving = self.guard_hand_moving(k)
         if target.latched and moving:
             target.latched, self.latch = False, _Latch()
-        elif not moving and np.linalg.norm(k.tcp_p - target.position) < cfg.latch_distance_m:
+        elif not moving and norm(k.tcp_p - target.position) < cfg.latch_distance_m:
             self._latch()
         ref: np.ndarray | None = k.tcp_r if self.grasp_pose is None else self.grasp_pose[:3, :3]
         if self.alternatives is not None and self.alternatives.keeps_flip():
@@ -592,7 +593,7 @@ class HandoffMachine:
         assert self.target.position is not None
         seen, latch = self.seen, self.latch
         if seen.hand is not None and latch.hand_to_target_m is None:
-            latch.hand_to_target_m = float(np.linalg.norm(seen.hand - self.target.position))
+            latch.hand_to_target_m = norm(seen.hand - self.target.position)
 
     def work_back_off(self, k: Cycle) -> None:
         """Out along the grasp axis to the waypoint (if any), then to the ready pose."""
@@ -613,9 +614,7 @@ class HandoffMachine:
         axis = None if target.rotation is None else np.array(target.rotation[:, 2], dtype=float)
         self.latch = _Latch(
             hand=None if hand is None else hand.copy(),
-            hand_to_target_m=None
-            if hand is None
-            else float(np.linalg.norm(hand - target.position)),
+            hand_to_target_m=None if hand is None else norm(hand - target.position),
             target=target.position.copy(),
             axis=axis,
         )

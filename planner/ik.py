@@ -22,6 +22,7 @@ import numpy as np
 from planner.config import ControllerConfig
 from planner.gripper import gripper_linkage_table
 from planner.rotations import angle_between, slerp
+from planner.small import clip, norm
 
 __all__ = [
     "LINEARISATION_MARGIN_M",
@@ -66,6 +67,15 @@ class DynamicCollisionLimit(mink.CollisionAvoidanceLimit):
             (int(b), np.flatnonzero(box & (g1 == b)), g2[box & (g1 == b)])
             for b in np.unique(g1[box])
         ]
+        body = model.geom_bodyid
+        self._pair_ids = [
+            (int(a), int(b), int(body[a]), int(body[b])) for a, b in self.geom_id_pairs
+        ]
+        inactive_g = np.zeros((self.max_num_contacts, model.nv))
+        inactive_h = np.full((self.max_num_contacts,), np.inf)
+        inactive_g.setflags(write=False)
+        inactive_h.setflags(write=False)
+        self._inactive = mink.Constraint(G=inactive_g, h=inactive_h)
 
     def _broadphase_survivors(self, data: mujoco.MjData) -> np.ndarray:
         margin = self.collision_detection_distance
@@ -82,6 +92,86 @@ class DynamicCollisionLimit(mink.CollisionAvoidanceLimit):
             bound = rb[others] + margin
             keep.append(idx[(excess * excess).sum(axis=1) <= bound * bound])
         return np.concatenate(keep) if keep else np.zeros(0, dtype=int)
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Any:
+        """mink's rows (one per pair: G (pairs, nv), h (pairs,)), the same operations, with
+        the pair's geoms and bodies looked up once and, when no pair survives the broadphase,
+        the all-inactive rows built once (read-only: mink stacks them into a new array)."""
+        if not (self.broadphase and self.max_num_contacts >= self.broadphase_min_pairs):
+            return super().compute_qp_inequalities(configuration, dt)
+        data = configuration.data
+        indices = self._broadphase_survivors(data)
+        if indices.size == 0:
+            return self._inactive
+        model = self.model
+        upper_bound = np.full((self.max_num_contacts,), np.inf)
+        coefficient_matrix = np.zeros((self.max_num_contacts, model.nv))
+        fromto, normal, jac1, jac2 = self._fromto, self._normal, self._jac1, self._jac2
+        distmax = self.collision_detection_distance
+        min_dist = self.minimum_distance_from_collisions
+        gain, relaxation = self.gain, self.bound_relaxation
+        pairs = self._pair_ids
+        for idx in indices.tolist():
+            geom1_id, geom2_id, body1_id, body2_id = pairs[idx]
+            dist = mujoco.mj_geomDistance(model, data, geom1_id, geom2_id, distmax, fromto)
+            if abs(dist - distmax) < 1e-12:
+                continue
+            # mink.limits.collision_avoidance_limit.compute_contact_normal_jacobian, inlined.
+            normal[:] = fromto[3:] - fromto[:3]
+            mujoco.mju_normalize3(normal)
+            mujoco.mj_jac(model, data, jac2, None, fromto[3:], body2_id)
+            mujoco.mj_jac(model, data, jac1, None, fromto[:3], body1_id)
+            jac2 -= jac1
+            row = normal @ jac2
+            if dist > min_dist:
+                upper_bound[idx] = (gain * (dist - min_dist) / dt) + relaxation
+            else:
+                upper_bound[idx] = relaxation
+            sign = -1.0 if dist >= 0 else 1.0
+            coefficient_matrix[idx] = sign * row
+        return mink.Constraint(G=coefficient_matrix, h=upper_bound)
+
+
+class _CachedVelocityLimit(mink.VelocityLimit):
+    """mink's VelocityLimit with its rows (constant for a time step) built once per ``dt``
+    (read-only: mink stacks them into a new array)."""
+
+    _cached: tuple[float, Any] | None = None
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Any:
+        cached = self._cached
+        if cached is None or cached[0] != dt:
+            rows = super().compute_qp_inequalities(configuration, dt)
+            for a in rows:
+                if a is not None:
+                    a.setflags(write=False)
+            cached = self._cached = (dt, rows)
+        return cached[1]
+
+
+class _CachedConfigurationLimit(mink.ConfigurationLimit):
+    """mink's ConfigurationLimit with its constant G built once (hinge and slide joints
+    only; with ball joints, mink's own); h by the same operations as mink's."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        super().__init__(model)
+        self._fast = self.projection_matrix is not None and len(self._ball_qposadr) == 0
+        if self._fast:
+            assert self.projection_matrix is not None
+            self._G = np.vstack([self.projection_matrix, -self.projection_matrix])
+            self._G.setflags(write=False)
+            self._dq_max = np.empty((model.nv,))
+            self._dq_min = np.empty((model.nv,))
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Any:
+        if not self._fast:
+            return super().compute_qp_inequalities(configuration, dt)
+        q = configuration.data.qpos
+        mujoco.mj_differentiatePos(self.model, self._dq_max, 1.0, q, self.upper)
+        mujoco.mj_differentiatePos(self.model, self._dq_min, 1.0, self.lower, q)
+        p_min = self.gain * self._dq_min[self.indices]
+        p_max = self.gain * self._dq_max[self.indices]
+        return mink.Constraint(G=self._G, h=np.hstack([p_max, p_min]))
 
 
 class ArmIK:
@@ -115,6 +205,7 @@ class ArmIK:
         self.arm_qpos = np.array([model.jnt_qposadr[j] for j in arm_ids])
         self.arm_dof = np.array([model.jnt_dofadr[j] for j in arm_ids])
         self.arm_range = np.array([model.jnt_range[j] for j in arm_ids])
+        self._arm_lo, self._arm_hi = self.arm_range[:, 0].copy(), self.arm_range[:, 1].copy()
         self.grip_qpos = np.array([model.jnt_qposadr[j] for j in grip_ids])
         grip_dofs = [int(model.jnt_dofadr[j]) for j in grip_ids]
         self._table_driver, self._table_rows = gripper_linkage_table(
@@ -150,8 +241,8 @@ class ArmIK:
             **kw,
         )
         self.limits: list[mink.Limit] = [
-            mink.ConfigurationLimit(model),
-            mink.VelocityLimit(model, {j: config.joint_velocity_limit_rad_s for j in arm_joints}),
+            _CachedConfigurationLimit(model),
+            _CachedVelocityLimit(model, {j: config.joint_velocity_limit_rad_s for j in arm_joints}),
             self.obstacle_limit,
             self.bench_limit,
         ]
@@ -213,7 +304,7 @@ class ArmIK:
         p, rot = self.tcp_pose()
         rot = rot.copy()
         delta = goal_position - p
-        dist = float(np.linalg.norm(delta))
+        dist = norm(delta)
         ang = angle_between(rot, goal_rotation)
         frac = 1.0
         if dist > 1e-12:
@@ -290,14 +381,14 @@ class ArmIK:
     ) -> np.ndarray:
         model, data = self.model, self.configuration.data
         scale = 1.0
-        lo, hi = self.arm_range[:, 0], self.arm_range[:, 1]
-        q_new = np.clip(q_arm + dq, lo, hi)
+        lo, hi = self._arm_lo, self._arm_hi
+        site_xpos, site_xmat = data.site_xpos[self.site_id], data.site_xmat[self.site_id]
         for _ in range(4):
-            q_new = np.clip(q_arm + scale * dq, lo, hi)
+            q_new = clip(q_arm + scale * dq, lo, hi)
             data.qpos[self.arm_qpos] = q_new
             mujoco.mj_kinematics(model, data)
-            lin = float(np.linalg.norm(data.site_xpos[self.site_id] - p0))
-            ang = angle_between(data.site_xmat[self.site_id].reshape(3, 3), r0)
+            lin = norm(site_xpos - p0)
+            ang = angle_between(site_xmat.reshape(3, 3), r0)
             ratio = max(lin / max_lin_m if max_lin_m > 0 else math.inf, ang / max_ang_rad)
             if ratio <= 1.0:
                 return q_new

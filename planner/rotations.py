@@ -7,6 +7,8 @@ import math
 import mujoco
 import numpy as np
 
+from planner.small import norm
+
 __all__ = ["angle_between", "mat_to_quat", "quat_to_mat", "slerp"]
 
 
@@ -26,7 +28,7 @@ def quat_to_mat(quat: np.ndarray) -> np.ndarray:
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> float:
     """Geodesic angle [rad] between rotations ``a`` and ``b`` (3, 3)."""
-    c = (float(np.sum(a * b)) - 1.0) / 2.0  # trace(a.T @ b)
+    c = (float((a * b).sum()) - 1.0) / 2.0  # trace(a.T @ b); the same reduction as np.sum
     return math.acos(min(1.0, max(-1.0, c)))
 
 
@@ -46,4 +48,4 @@ def slerp(a: np.ndarray, b: np.ndarray, fraction: float) -> np.ndarray:
         theta = math.acos(d)
         s = math.sin(theta)
         q = (math.sin((1.0 - fraction) * theta) * qa + math.sin(fraction * theta) * qb) / s
-    return quat_to_mat(q / np.linalg.norm(q))
+    return quat_to_mat(q / norm(q))

@@ -23,6 +23,7 @@ from planner.dls import dls_step
 from planner.grasp_pose import GripperAxes, grasp_tcp_pose, pregrasp_position
 from planner.grasp_set.members import GraspMember, nearest_turns, wrist_flipped
 from planner.obstacles import ObstacleSet
+from planner.small import clip, norm
 
 if TYPE_CHECKING:
     from planner.config import ControllerConfig
@@ -138,7 +139,7 @@ class GraspSetSearch:
             e_r = 0.5 * np.array(
                 [skew[2, 1] - skew[1, 2], skew[0, 2] - skew[2, 0], skew[1, 0] - skew[0, 1]]
             )
-            err = float(np.linalg.norm(e_p)) + gs.ik_m_per_rad * float(np.linalg.norm(e_r))
+            err = norm(e_p) + gs.ik_m_per_rad * norm(e_r)
             if err < 1e-4 or it == iterations:
                 break
             mujoco.mj_comPos(m, d)
@@ -146,10 +147,10 @@ class GraspSetSearch:
             jac = np.vstack([self._jacp[:, self.arm_dof], self._jacr[:, self.arm_dof]])
             e = np.concatenate([e_p, e_r])
             dq = dls_step(jac, e, gs.ik_damping)
-            big = float(np.max(np.abs(dq)))
+            big = float(np.abs(dq).max())
             if big > gs.ik_max_step_rad:
                 dq *= gs.ik_max_step_rad / big
-            q = np.clip(q + dq, lo, hi)
+            q = clip(q + dq, lo, hi)
         return q, err
 
     def _clearance(self, q: np.ndarray) -> float:
@@ -269,7 +270,7 @@ class GraspSetSearch:
                 / gs.manipulability_ref
                 + gs.w_clearance * max(0.0, gs.clearance_ref_m - clear_pre) / gs.clearance_ref_m
                 + gs.w_clearance * max(0.0, cfg.contact_min_distance_m - clear) / gs.clearance_ref_m
-                + gs.w_motion * float(np.linalg.norm(q_pre - q_start))
+                + gs.w_motion * norm(q_pre - q_start)
                 + gs.w_angle * abs(member.angle_rad)
                 + gs.w_offset * abs(member.offset)
                 + gs.w_shallow * (cfg.insertion_depth_m - depth) / cfg.insertion_depth_m
