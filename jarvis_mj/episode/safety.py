@@ -48,6 +48,10 @@ class SafetyMonitor:
         self.m, self.d = world.model, world.data
         self.robot_ids = np.flatnonzero(world.robot_geom)
         self.human_ids = np.flatnonzero(world.human_geom)
+        # The bounding radii of the pairs' geoms (constant over the episode).
+        self._robot_rbound = self.m.geom_rbound[self.robot_ids][:, None]
+        self._human_rbound = self.m.geom_rbound[self.human_ids][None, :]
+        self._human_list = self.human_ids.tolist()
         self.peak_speed: dict[float, float | None] = {r: None for r in NEAR_DISTANCES_M}
         self.peak_force_n: float | None = None
         self._fromto = np.zeros(6)
@@ -63,14 +67,16 @@ class SafetyMonitor:
         m, d = self.m, self.d
         h, r = self.human_ids, self.robot_ids
         centers = np.linalg.norm(d.geom_xpos[r][:, None, :] - d.geom_xpos[h][None, :, :], axis=2)
-        bound = centers - m.geom_rbound[r][:, None] - m.geom_rbound[h][None, :]
-        for j in np.flatnonzero(bound.min(axis=1) <= reach):
+        bound = centers - self._robot_rbound - self._human_rbound
+        hl = self._human_list
+        for j in np.flatnonzero(bound.min(axis=1) <= reach).tolist():
             gid = int(r[j])
             best, point = math.inf, None
-            for i in np.argsort(bound[j], kind="stable"):
-                if bound[j, i] > min(best, reach):
+            row = bound[j].tolist()
+            for i in np.argsort(bound[j], kind="stable").tolist():
+                if row[i] > min(best, reach):
                     break
-                dist = mujoco.mj_geomDistance(m, d, gid, int(h[i]), reach, self._fromto)
+                dist = mujoco.mj_geomDistance(m, d, gid, hl[i], reach, self._fromto)
                 if dist < best:
                     best, point = dist, self._fromto[:3].copy()
             if point is None or best > reach:
@@ -84,8 +90,13 @@ class SafetyMonitor:
     def point_speed(self, gid: int, point: np.ndarray) -> float:
         """Speed [m/s] of the world ``point`` (3,) moving rigidly with geom ``gid``."""
         mujoco.mj_objectVelocity(self.m, self.d, mujoco.mjtObj.mjOBJ_GEOM, gid, self._vel, 0)
-        rot, lin = self._vel[:3], self._vel[3:]
-        return float(np.linalg.norm(lin + np.cross(rot, point - self.d.geom_xpos[gid])))
+        w0, w1, w2, v0, v1, v2 = self._vel.tolist()
+        o = self.d.geom_xpos[gid]
+        r0, r1, r2 = float(point[0] - o[0]), float(point[1] - o[1]), float(point[2] - o[2])
+        # lin + rot x (point - origin), the operations of np.cross (a product, then a
+        # difference) in Python floats; its norm as np.linalg.norm takes it (sqrt of x . x).
+        x = np.array((v0 + (w1 * r2 - w2 * r1), v1 + (w2 * r0 - w0 * r2), v2 + (w0 * r1 - w1 * r0)))
+        return math.sqrt(float(x.dot(x)))
 
     def on_contact(self) -> None:
         """Record the largest normal force of this step's robot-human contacts."""

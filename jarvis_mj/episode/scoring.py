@@ -129,6 +129,10 @@ class Scorer:
         self.hand = m.site(n.hand_site).id
         self.robot_ids = np.flatnonzero(world.robot_geom)
         self.human_ids = np.flatnonzero(world.human_geom)
+        # The bounding radii of the pairs' geoms (constant over the episode).
+        self._human_rbound = m.geom_rbound[self.human_ids][:, None]
+        self._robot_rbound = m.geom_rbound[self.robot_ids][None, :]
+        self._human_list, self._robot_list = self.human_ids.tolist(), self.robot_ids.tolist()
         self.outcome: str | None = None
         self.reason = ""
         self.done = False
@@ -171,15 +175,14 @@ class Scorer:
         m, d = self.m, self.d
         h, r = self.human_ids, self.robot_ids
         centers = np.linalg.norm(d.geom_xpos[h][:, None, :] - d.geom_xpos[r][None, :, :], axis=2)
-        bound = centers - m.geom_rbound[h][:, None] - m.geom_rbound[r][None, :]
+        bound = centers - self._human_rbound - self._robot_rbound
         best = math.inf
-        for flat in np.argsort(bound, axis=None, kind="stable"):
-            i, j = divmod(int(flat), len(r))
-            if bound[i, j] > min(best, CLEARANCE_RANGE_M):
+        nr, bounds, hl, rl = len(r), bound.ravel().tolist(), self._human_list, self._robot_list
+        for flat in np.argsort(bound, axis=None, kind="stable").tolist():
+            if bounds[flat] > min(best, CLEARANCE_RANGE_M):
                 break
-            dist = mujoco.mj_geomDistance(
-                m, d, int(r[j]), int(h[i]), CLEARANCE_RANGE_M, self._fromto
-            )
+            i, j = divmod(flat, nr)
+            dist = mujoco.mj_geomDistance(m, d, rl[j], hl[i], CLEARANCE_RANGE_M, self._fromto)
             best = min(best, dist)
         return best
 

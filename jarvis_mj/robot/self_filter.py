@@ -111,6 +111,7 @@ class RobotBody:
         self._size = size
         self._mesh = types == mujoco.mjtGeom.mjGEOM_MESH
         self.qpos = np.zeros(m.nq)
+        self._bounds: dict[float, np.ndarray] = {}  # margin [m] -> (G,) radii (_bound)
 
     def pose(self, q_measured: np.ndarray) -> None:
         """Forward kinematics at the measured state (7,): six arm angles and the gripper
@@ -138,6 +139,15 @@ class RobotBody:
         return self.data.geom_xpos[self.geoms], self._bound(margin_m)
 
     def _bound(self, margin_m: float) -> np.ndarray:
+        """(G,) the bounding radii [m] at ``margin_m``: they depend on the geoms' sizes only,
+        so each margin's are computed once (read-only)."""
+        radius = self._bounds.get(margin_m)
+        if radius is None:
+            radius = self._bounds[margin_m] = self._compute_bound(margin_m)
+            radius.setflags(write=False)
+        return radius
+
+    def _compute_bound(self, margin_m: float) -> np.ndarray:
         size = self._size + margin_m
         kind = self._kind
         radius = np.where(

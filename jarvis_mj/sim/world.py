@@ -112,6 +112,8 @@ class World:
         self.board_local = board_samples(model, self.board_body)
         self.human_act = np.array([model.actuator(a).id for a in n.human_actuators])
         self.contacts = Contacts(None, False, False)
+        # (geom1, geom2) -> _ROBOT_HUMAN or (left pad on the board, right pad on the board)
+        self._contact_pairs: dict[tuple[int, int], tuple[bool, bool] | None] = {}
         self.pad_contact_s = 0.0
         self.released_at: float | None = None
         self.gripper_to_board_m = math.inf
@@ -164,17 +166,34 @@ class World:
         return 0.0
 
     def _read_contacts(self) -> Contacts:
-        m, d = self.model, self.data
+        """This step's contacts, in MuJoCo's order: the first robot-human pair ends the scan
+        (the pads as read up to it); each geom pair is classified once an episode."""
         left = right = False
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            if (self.robot_geom[g1] and self.human_geom[g2]) or (
-                self.robot_geom[g2] and self.human_geom[g1]
-            ):
+        pairs = self._contact_pairs
+        for g1, g2 in self.data.contact.geom.tolist():
+            kind = pairs.get((g1, g2))
+            if kind is None:
+                kind = pairs[(g1, g2)] = self._classify_pair(g1, g2)
+            if kind is _ROBOT_HUMAN:
+                m = self.model
                 return Contacts((m.geom(g1).name, m.geom(g2).name), left, right)
-            if self.board_geom[g1] or self.board_geom[g2]:
-                other = g2 if self.board_geom[g1] else g1
-                left |= bool(self.pad_geom[0][other])
-                right |= bool(self.pad_geom[1][other])
-        return Contacts(None, left, right)
+            left |= kind[0]
+            right |= kind[1]
+        return _NO_ROBOT_HUMAN[left, right]
+
+    def _classify_pair(self, g1: int, g2: int) -> tuple[bool, bool] | None:
+        """``_ROBOT_HUMAN`` for a robot-human pair, else whether it puts the left and the
+        right pad on the board."""
+        if (self.robot_geom[g1] and self.human_geom[g2]) or (
+            self.robot_geom[g2] and self.human_geom[g1]
+        ):
+            return _ROBOT_HUMAN
+        if self.board_geom[g1] or self.board_geom[g2]:
+            other = g2 if self.board_geom[g1] else g1
+            return bool(self.pad_geom[0][other]), bool(self.pad_geom[1][other])
+        return False, False
+
+
+_ROBOT_HUMAN = None  # a robot-human pair (World._classify_pair)
+# The contacts of a step without a robot-human pair, by (left pad, right pad) (frozen: shared).
+_NO_ROBOT_HUMAN = {(lp, rp): Contacts(None, lp, rp) for lp in (False, True) for rp in (False, True)}

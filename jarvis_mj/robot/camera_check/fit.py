@@ -103,21 +103,19 @@ class CameraCheck:
         self.rays_cast = 0  # pixels measured by the last run
 
     # -- the model's view ------------------------------------------------------------------
-    def _facing(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The model's samples facing the camera at ``pose``: world points, normals, and their
-        (u, v, z) in the image."""
+    def _facing(self, pose: np.ndarray, surface: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """(M, 3) the (u, v, z) in the image of the model's samples facing the camera at
+        ``pose``; ``surface``: the samples' world points and normals (:meth:`RobotSurface.world`,
+        posed once a check)."""
         k = self.k
-        p, n = self.surface.world()
+        p, n = surface
         cam = pose[:3, 3]
         facing = np.einsum("ij,ij->i", n, cam - p) > 0
-        p, n = p[facing], n[facing]
-        pc = (p - cam) @ pose[:3, :3]
-        front = pc[:, 2] > 0.05
-        p, n, pc = p[front], n[front], pc[front]
-        uvz = np.column_stack(
+        pc = (p[facing] - cam) @ pose[:3, :3]
+        pc = pc[pc[:, 2] > 0.05]
+        return np.column_stack(
             [k.fx * pc[:, 0] / pc[:, 2] + k.cx, k.fy * pc[:, 1] / pc[:, 2] + k.cy, pc[:, 2]]
         )
-        return p, n, uvz
 
     def _grid(self, uvz: np.ndarray, cell: int) -> np.ndarray:
         """Coarse z-buffer (cells of ``cell`` px) of projected samples: nearest z, 0 = none."""
@@ -140,14 +138,20 @@ class CameraCheck:
         )
 
     # -- the check ---------------------------------------------------------------------------
-    def coarse(self, pose: np.ndarray, read: DepthReader) -> tuple[np.ndarray, int]:
+    def coarse(
+        self,
+        pose: np.ndarray,
+        read: DepthReader,
+        surface: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, int]:
         """The camera rotation that best explains where the robot appears in the image: the
         image shift (searched within ``search_px`` on a grid of ``2 cell_px`` cells) that makes
         the most model cells agree with the measured depth, turned into a rotation about the
-        optical centre. Returns the rotated pose and the pixels measured."""
+        optical centre. Returns the rotated pose and the pixels measured. ``surface``: the
+        model's samples in world at the body's pose (default: posed now)."""
         cfg, k = self.config, self.k
         cell = 2 * cfg.cell_px
-        _, _, uvz = self._facing(pose)
+        uvz = self._facing(pose, self.surface.world() if surface is None else surface)
         pred = self._grid(uvz, cell)
         r = math.ceil(cfg.search_px / cell)
         if not pred.any() or r == 0:
@@ -206,9 +210,10 @@ class CameraCheck:
         cfg, k = self.config, self.k
         start = np.array(world_from_camera, dtype=float)
         self.body.pose(q_measured)
-        pose, npix = self.coarse(start, read) if coarse else (start, 0)
+        surface = self.surface.world()  # the model's samples in world, at q_measured
+        pose, npix = self.coarse(start, read, surface) if coarse else (start, 0)
         # Fine: the cells (cell_px) around the model's projection at the coarse pose.
-        _, _, uvz = self._facing(pose)
+        uvz = self._facing(pose, surface)
         pred = self._grid(uvz, cfg.cell_px)
         region = _dilate(pred > 0, max(1, math.ceil(cfg.fine_search_px / cfg.cell_px)))
         rows, cols = self._cells_to_pixels(region, cfg.cell_px)
@@ -232,7 +237,7 @@ class CameraCheck:
         if pc.shape[0] < cfg.min_inliers:
             return CameraCheckResult(False, start, 0.0, 0.0, math.nan, 0, npix, "too few returns")
         # The model's surface that can face the camera near this pose (a margin of normals).
-        model_p, model_n = self.surface.world()
+        model_p, model_n = surface
         cam0 = pose[:3, 3]
         near = np.einsum("ij,ij->i", model_n, cam0 - model_p) > -0.3 * np.linalg.norm(
             cam0 - model_p, axis=1
