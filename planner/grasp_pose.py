@@ -16,6 +16,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.rotations import angle_between
+from planner.small import cross3
 
 __all__ = ["GripperAxes", "grasp_tcp_pose", "gripper_axes", "pregrasp_position", "tcp_rotation"]
 
@@ -80,7 +81,7 @@ def tcp_rotation(
         rot = np.empty((3, 3))
         rot[:, axes.approach] = -axes.approach_sign * gz
         rot[:, axes.closing] = sign * gx
-        rot[:, third] = np.cross(rot[:, (third + 1) % 3], rot[:, (third + 2) % 3])
+        rot[:, third] = cross3(rot[:, (third + 1) % 3], rot[:, (third + 2) % 3])
         if reference is None:
             return rot
         angle = angle_between(rot, reference)

@@ -21,7 +21,7 @@ from perception import GraspFrame, PerceptionResult, Status
 from planner.config import ControllerConfig
 from planner.grasp_pose import GripperAxes, grasp_tcp_pose, pregrasp_position
 from planner.rotations import angle_between
-from planner.small import norm
+from planner.small import norm, percentile
 from planner.target_filter import GraspTargetFilter
 from planner.transitions import TRANSITIONS, Transition, mermaid, rows_of
 from planner.types import Phase, Reason
@@ -269,7 +269,7 @@ class HandoffMachine:
             seen.motion_ref = centroid
         # Relative to a point near the board, so the slow turn of the axis adds no motion; a
         # low percentile, not the minimum, so one noisy depth return does not move the edge.
-        edge = float(np.percentile((seen.board - seen.motion_ref) @ axis, EDGE_PERCENTILE))
+        edge = percentile((seen.board - seen.motion_ref) @ axis, EDGE_PERCENTILE)
         track.append((t, edge, centroid))
         while track and track[0][0] < t - MOTION_WINDOW_S:
             track.popleft()

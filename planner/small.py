@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy._core import umath
 
-__all__ = ["clip", "norm"]
+__all__ = ["clip", "cross3", "norm", "percentile"]
 
 # What np.clip calls for float arrays with both bounds (numpy._core._methods._clip).
 _clip_ufunc = umath.clip  # type: ignore[attr-defined]
@@ -34,3 +34,29 @@ def clip(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """``np.clip(x, lo, hi)`` for float64 arrays with both bounds given (a new array)."""
     result: np.ndarray = _clip_ufunc(x, lo, hi)
     return result
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross(a, b)`` (3,) of two (3,) float64 vectors: its products and differences."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def percentile(x: np.ndarray, q: float) -> float:
+    """``float(np.percentile(x, q))`` (its default, linear method) of a 1-D vector ``x`` (n,):
+    the two order statistics around the virtual index ``(n - 1) q / 100`` by a partition, and
+    numpy's interpolation between them (``b - (b - a)(1 - γ)`` for γ ≥ 0.5, else
+    ``a + (b - a) γ``). Other dtypes, NaNs and the ends of the range go to numpy."""
+    n = x.shape[0] if x.ndim == 1 else 0
+    vi = (n - 1) * (q / 100)
+    if x.dtype != _F64 or n < 2 or not 0.0 <= vi < n - 1 or np.isnan(x).any():
+        return float(np.percentile(x, q))
+    k = math.floor(vi)
+    part = np.partition(x, (k, k + 1))
+    a, b = float(part[k]), float(part[k + 1])
+    gamma = vi - k
+    diff = b - a
+    if gamma >= 0.5:
+        return b - diff * (1 - gamma)
+    return a + diff * gamma
