@@ -44,6 +44,9 @@ LINEARISATION_MARGIN_M = 0.005
 # PostureTask cost of a joint-space move (ArmIK.joint_step) [1/rad]: the only task, so only its
 # size against the solver's damping matters.
 JOINT_MOVE_COST = 1.0
+# DynamicCollisionLimit skips a box's pairs whose bounding spheres are this much farther apart
+# than the detection distance [m] (rounding of either test is ~1e-15 m).
+FAR_SLACK_M = 1e-6
 
 
 class DynamicCollisionLimit(mink.CollisionAvoidanceLimit):
@@ -73,6 +76,17 @@ class DynamicCollisionLimit(mink.CollisionAvoidanceLimit):
             (int(b), np.flatnonzero(box & (g1 == b)), g2[box & (g1 == b)])
             for b in np.unique(g1[box])
         ]
+        # A box group is skipped whole when each of its pairs is already farther apart than
+        # the detection distance by bounding spheres (a box's rbound is its half-diagonal, so
+        # the box test would drop them too): FAR_SLACK_M above any rounding of either test.
+        none = np.zeros(0, dtype=int)
+        self._bx_b = np.concatenate([none] + [np.full(len(o), b) for b, _, o in self._box_groups])
+        self._bx_o = np.concatenate([none] + [o for _, _, o in self._box_groups]).astype(int)
+        self._bx_starts = np.cumsum([0] + [len(o) for _, _, o in self._box_groups[:-1]])
+        half_diagonal = np.linalg.norm(model.geom_size[self._bx_b], axis=1)
+        self._bx_prefilter = bool(
+            self._bx_b.size and np.all(model.geom_rbound[self._bx_b] >= half_diagonal - 1e-9)
+        )
         body = model.geom_bodyid
         self._pair_ids = [
             (int(a), int(b), int(body[a]), int(body[b])) for a, b in self.geom_id_pairs
@@ -92,7 +106,15 @@ class DynamicCollisionLimit(mink.CollisionAvoidanceLimit):
             diff = xpos[self._o_g1] - xpos[self._o_g2]
             bound = rb[self._o_g1] + rb[self._o_g2] + margin
             keep.append(self._o_idx[(diff * diff).sum(axis=1) <= bound * bound])
-        for b, idx, others in self._box_groups:
+        near = None
+        if self._bx_prefilter:
+            d = xpos[self._bx_o] - xpos[self._bx_b]
+            reach = rb[self._bx_b] + rb[self._bx_o] + (margin + FAR_SLACK_M)
+            close = (d * d).sum(axis=1) <= reach * reach
+            near = np.logical_or.reduceat(close, self._bx_starts).tolist()
+        for i, (b, idx, others) in enumerate(self._box_groups):
+            if near is not None and not near[i]:
+                continue  # every pair far apart: none would survive the box test
             local = (xpos[others] - xpos[b]) @ data.geom_xmat[b].reshape(3, 3)
             excess = np.maximum(np.abs(local) - self.model.geom_size[b], 0.0)
             bound = rb[others] + margin
