@@ -69,11 +69,14 @@ class SafetyMonitor:
         centers = np.linalg.norm(d.geom_xpos[r][:, None, :] - d.geom_xpos[h][None, :, :], axis=2)
         bound = centers - self._robot_rbound - self._human_rbound
         hl = self._human_list
-        for j in np.flatnonzero(bound.min(axis=1) <= reach).tolist():
+        near = np.flatnonzero(bound.min(axis=1) <= reach)
+        rows = bound[near]
+        # Each row's human geoms nearest bound first (a stable sort of each row, as one call).
+        orders = np.argsort(rows, axis=1, kind="stable").tolist()
+        for j, row, order in zip(near.tolist(), rows.tolist(), orders, strict=True):
             gid = int(r[j])
             best, point = math.inf, None
-            row = bound[j].tolist()
-            for i in np.argsort(bound[j], kind="stable").tolist():
+            for i in order:
                 if row[i] > min(best, reach):
                     break
                 dist = mujoco.mj_geomDistance(m, d, gid, hl[i], reach, self._fromto)

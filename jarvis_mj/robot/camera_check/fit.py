@@ -162,16 +162,13 @@ class CameraCheck:
         meas[rows // cell, cols // cell] = read(rows, cols)
         pi, pj = np.nonzero(pred)
         pz = pred[pi, pj]
-        gh, gw = pred.shape
+        scores = _shift_scores(meas, pi, pj, pz, r, tol=0.05)
         best, best_shift = -1, (0, 0)
-        tol = 0.05
+        k_shift = 0
         for di in range(-r, r + 1):
-            qi = pi + di
-            ok_i = (qi >= 0) & (qi < gh)
             for dj in range(-r, r + 1):
-                qj = pj + dj
-                ok = ok_i & (qj >= 0) & (qj < gw)
-                score = int(np.count_nonzero(np.abs(meas[qi[ok], qj[ok]] - pz[ok]) < tol))
+                score = scores[k_shift]
+                k_shift += 1
                 # Ties go to the smaller shift (the search order is not symmetric).
                 if score > best or (
                     score == best and di * di + dj * dj < best_shift[0] ** 2 + best_shift[1] ** 2
@@ -239,9 +236,8 @@ class CameraCheck:
         # The model's surface that can face the camera near this pose (a margin of normals).
         model_p, model_n = surface
         cam0 = pose[:3, 3]
-        near = np.einsum("ij,ij->i", model_n, cam0 - model_p) > -0.3 * np.linalg.norm(
-            cam0 - model_p, axis=1
-        )
+        to_cam = cam0 - model_p
+        near = np.einsum("ij,ij->i", model_n, to_cam) > -0.3 * np.linalg.norm(to_cam, axis=1)
         model_p, model_n = model_p[near], model_n[near]
         tree = cKDTree(model_p)
         anchor = start[:3, 3] if calibrated_position is None else calibrated_position
@@ -291,6 +287,23 @@ class CameraCheck:
         elif step_deg > cfg.max_step_deg or step_m > cfg.max_step_m:
             why = f"not converged (last step {step_deg:.3f} deg, {step_m * 1e3:.2f} mm)"
         return CameraCheckResult(not why, pose, corr_deg, corr_m, rms, inl, npix, why)
+
+
+def _shift_scores(
+    meas: np.ndarray, pi: np.ndarray, pj: np.ndarray, pz: np.ndarray, r: int, tol: float
+) -> list[int]:
+    """For each image shift (di, dj) in [-r, r]^2 (di outer, dj inner): how many predicted
+    cells (``pi``, ``pj``) (P,) at depth ``pz`` [m] land, shifted, inside the grid ``meas``
+    (gh, gw) on a measured depth within ``tol`` [m] of theirs."""
+    gh, gw = meas.shape
+    shifts = np.arange(-r, r + 1)
+    qi = pi[None, :] + shifts[:, None]  # (2r + 1, P)
+    qj = pj[None, :] + shifts[:, None]
+    ok_i, ok_j = (qi >= 0) & (qi < gh), (qj >= 0) & (qj < gw)
+    # (di, dj, P): the measured depth each predicted cell lands on (clipped where outside).
+    got = meas[np.clip(qi, 0, gh - 1)[:, None, :], np.clip(qj, 0, gw - 1)[None, :, :]]
+    hit = (np.abs(got - pz) < tol) & ok_i[:, None, :] & ok_j[None, :, :]
+    return [int(c) for c in np.count_nonzero(hit, axis=2).ravel()]
 
 
 def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
