@@ -109,6 +109,8 @@ class GraspSetSearch:
         self.data = mujoco.MjData(model)
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
+        self._jac = np.empty((6, len(self.arm_dof)))
+        self._err = np.empty(6)
 
     def _ik(
         self, q: np.ndarray, p: np.ndarray, r: np.ndarray, iterations: int
@@ -144,8 +146,11 @@ class GraspSetSearch:
                 break
             mujoco.mj_comPos(m, d)
             mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.site_id)
-            jac = np.vstack([self._jacp[:, self.arm_dof], self._jacr[:, self.arm_dof]])
-            e = np.concatenate([e_p, e_r])
+            # The stacked (6, 6) Jacobian and (6,) error, as np.vstack / np.concatenate lay
+            # them out (C order), in buffers of their own.
+            jac, e = self._jac, self._err
+            jac[:3], jac[3:] = self._jacp[:, self.arm_dof], self._jacr[:, self.arm_dof]
+            e[:3], e[3:] = e_p, e_r
             dq = dls_step(jac, e, gs.ik_damping)
             big = float(np.abs(dq).max())
             if big > gs.ik_max_step_rad:
