@@ -11,13 +11,10 @@ table of the gripper linkage (:func:`planner.gripper.gripper_linkage_table`).
 
 from __future__ import annotations
 
-import ctypes
-import importlib
 import math
 from collections.abc import Sequence
 from typing import Any
 
-import daqp
 import mink
 import mujoco
 import numpy as np
@@ -25,10 +22,7 @@ import numpy as np
 from planner.config import ControllerConfig
 from planner.gripper import gripper_linkage_table
 from planner.rotations import angle_between, slerp
-from planner.small import clip, norm
-
-# mink's objective assembly (H, c) from its tasks, as mink.solve_ik calls it.
-_compute_qp_objective = importlib.import_module("mink.solve_ik")._compute_qp_objective
+from planner.small import norm
 
 __all__ = [
     "LINEARISATION_MARGIN_M",
@@ -352,54 +346,8 @@ class ArmIK:
         return self._capped(q_arm, dq, p, rot, speed_m_s * dt_s, angular_speed_rad_s * dt_s), True
 
     def _solve(self, tasks: list[mink.Task], dt_s: float) -> np.ndarray | None:
-        """mink's velocity for ``tasks`` under every limit, the gripper frozen; None when the
-        QP has no solution."""
-        if self.config.solver == "daqp":
-            return self._solve_daqp(tasks, dt_s)
-        return self._solve_mink(tasks, dt_s)
-
-    def _solve_daqp(self, tasks: list[mink.Task], dt_s: float) -> np.ndarray | None:
-        """``mink.solve_ik`` with the ``daqp`` solver, the same operations on the same arrays
-        (mink's objective and constraint rows, qpsolvers' stacking for DAQP), without
-        building qpsolvers' Problem and Solution: the inequality rows go straight into the
-        matrix DAQP takes."""
-        configuration = self.configuration
-        configuration.check_limits(safety_break=False)
-        H, c = _compute_qp_objective(configuration, tasks, self.config.solver_damping)
-        rows: list[tuple[np.ndarray, np.ndarray]] = []
-        for limit in self.limits:
-            r = limit.compute_qp_inequalities(configuration, dt_s)
-            if not r.inactive:
-                assert r.G is not None and r.h is not None
-                rows.append((r.G, r.h))
-        A = self.freeze.compute_jacobian(configuration)
-        b = -self.freeze.gain * self.freeze.compute_error(configuration)
-        mineq = sum(g.shape[0] for g, _ in rows)
-        if mineq == 0:
-            return self._solve_mink(tasks, dt_s)
-        meq = A.shape[0]
-        mtot = mineq + meq
-        a_tot = np.empty((mtot, c.size))
-        b_upper = np.empty(mtot)
-        i = 0
-        for g, h in rows:
-            k = g.shape[0]
-            a_tot[i : i + k] = g
-            b_upper[i : i + k] = h
-            i += k
-        a_tot[mineq:] = A
-        b_upper[mineq:] = b
-        b_lower = np.full(mtot, -1e30)
-        sense = np.zeros(mtot, dtype=ctypes.c_int)
-        sense[mineq:] = 5
-        x, _, exitflag, _ = daqp.solve(H, c, a_tot, b_upper, b_lower, sense, primal_start=None)
-        if exitflag <= 0:
-            return None
-        v: np.ndarray = x / dt_s
-        return v
-
-    def _solve_mink(self, tasks: list[mink.Task], dt_s: float) -> np.ndarray | None:
-        """``mink.solve_ik`` itself (any solver)."""
+        """mink's velocity for ``tasks`` under every limit, the gripper frozen
+        (``mink.solve_ik``); None when the QP has no solution."""
         try:
             return mink.solve_ik(
                 self.configuration,
@@ -458,7 +406,7 @@ class ArmIK:
         lo, hi = self._arm_lo, self._arm_hi
         site_xpos, site_xmat = data.site_xpos[self.site_id], data.site_xmat[self.site_id]
         for _ in range(4):
-            q_new = clip(q_arm + scale * dq, lo, hi)
+            q_new = np.clip(q_arm + scale * dq, lo, hi)
             data.qpos[self.arm_qpos] = q_new
             mujoco.mj_kinematics(model, data)
             lin = norm(site_xpos - p0)

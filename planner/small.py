@@ -11,12 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy._core import umath
 
-__all__ = ["clip", "cross3", "norm", "percentile"]
-
-# What np.clip calls for float arrays with both bounds (numpy._core._methods._clip).
-_clip_ufunc = umath.clip  # type: ignore[attr-defined]
+__all__ = ["cross3", "norm", "percentile"]
 
 
 _F64 = np.dtype(np.float64)
@@ -28,12 +24,6 @@ def norm(x: np.ndarray) -> float:
     if x.dtype != _F64 or x.ndim != 1:
         return float(np.linalg.norm(x))
     return math.sqrt(float(x.dot(x)))
-
-
-def clip(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """``np.clip(x, lo, hi)`` for float64 arrays with both bounds given (a new array)."""
-    result: np.ndarray = _clip_ufunc(x, lo, hi)
-    return result
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:

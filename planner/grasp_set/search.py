@@ -23,7 +23,7 @@ from planner.dls import dls_step
 from planner.grasp_pose import GripperAxes, grasp_tcp_pose, pregrasp_position
 from planner.grasp_set.members import GraspMember, nearest_turns, wrist_flipped
 from planner.obstacles import ObstacleSet
-from planner.small import clip, norm
+from planner.small import norm
 
 if TYPE_CHECKING:
     from planner.config import ControllerConfig
@@ -155,7 +155,7 @@ class GraspSetSearch:
             big = float(np.abs(dq).max())
             if big > gs.ik_max_step_rad:
                 dq *= gs.ik_max_step_rad / big
-            q = clip(q + dq, lo, hi)
+            q = np.clip(q + dq, lo, hi)
         return q, err
 
     def _clearance(self, q: np.ndarray) -> float:

@@ -1,5 +1,5 @@
 """ArmIK's shortcuts give mink's results bit for bit: the box-group prefilter of the collision
-broadphase, the cached limits and the direct DAQP solve."""
+broadphase and the cached limits."""
 
 from __future__ import annotations
 
@@ -35,24 +35,3 @@ def test_box_prefilter_keeps_the_same_survivors_and_rows() -> None:
             assert rows.h.tobytes() == mink_rows.h.tobytes()
             checked += len(fast)
     assert ik.obstacle_limit._bx_prefilter and checked > 0
-
-
-def test_direct_daqp_solve_matches_mink_solve_ik() -> None:
-    c = make_controller()
-    ik = c.ik
-    rng = np.random.default_rng(6)
-    ik.update(c.ready_q)
-    p, r = ik.tcp_pose()
-    c.obstacles.set_forearm(
-        ik.configuration.data, p + np.array([0.08, -0.2, 0]), p + np.array([0.08, 0.2, 0]), 0.05
-    )
-    for _ in range(40):
-        q = c.ready_q + rng.normal(scale=0.1, size=6)
-        ik.update(q)
-        goal = p + rng.normal(scale=0.1, size=3)
-        for dt in (0.01, 1 / 30):
-            ik.step(q, goal, r.copy(), 0.25, 1.5, dt)  # sets the frame task's target
-            fast = ik._solve_daqp(ik.tasks, dt)
-            slow = ik._solve_mink(ik.tasks, dt)
-            assert fast is not None and slow is not None
-            assert fast.tobytes() == slow.tobytes()
