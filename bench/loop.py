@@ -144,12 +144,17 @@ def measure(sensing: str, reps: int, n: int) -> dict[str, float]:
     sensing and the physics step), so the sensing cost is the episode's own (a window that
     holds the gripper costs more than one that does not)."""
     walls, sims, bases, recs, parts = [], [], [], [], []
+    plain: list[tuple[float, float, dict[str, float]]] = []
     for i in range(reps):
         wall, sim, part = timed_episode("nominal", i, sensing)
         walls.append(wall)
         sims.append(sim)
         bases.append(part["sense_s"] + part["physics_step_s"])
         parts.append(part)
+        if sensing == "window":  # the cast without its cache, on the same episode, alternating
+            plain.append(timed_episode("nominal", i, sensing, ray_cache=False))
+    # Recording last: the recorder's background threads would slow the timed episodes above.
+    for i in range(reps):
         recs.append(episode_cost("nominal", i, sensing, record=True)[0])
     wall, sim, base, rec = (float(np.median(x)) for x in (walls, sims, bases, recs))
     eps1 = throughput(1, n, sensing)
@@ -163,8 +168,6 @@ def measure(sensing: str, reps: int, n: int) -> dict[str, float]:
     }
     out: dict[str, float] = {}
     if sensing == "window":
-        # The window cast without its static cache and culling, on the same episodes.
-        plain = [timed_episode("nominal", i, sensing, ray_cache=False) for i in range(reps)]
         plain_sense = float(np.median([p["sense_s"] / p["cycles"] for _, _, p in plain]))
         out["uncached_sense_ms_per_cycle"] = 1e3 * plain_sense
         out["uncached_realtime_factor"] = float(np.median([s / w for w, s, _ in plain]))

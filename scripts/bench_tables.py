@@ -175,6 +175,21 @@ def _loop(f: _Reader) -> list[str]:
         f"Full-render episode wall / window episode wall: {f('window_speedup_vs_full')} x; "
         f"2 Ray workers on a local instance, start-up included: "
         f"{f('ray2_episodes_per_s')} episodes/s.",
+        *_uncached(f),
+    ]
+
+
+def _uncached(f: _Reader) -> list[str]:
+    """The window cast without its static-cell cache and culling, timed in the same run."""
+    if not f.has("window_uncached_sense_ms_per_cycle"):
+        return []
+    return [
+        "",
+        "The same episodes with the window cast uncached (every ray against every geom, "
+        "`DepthCamera.set_ray_cache(False)`; the same depth), alternating with the cached ones: "
+        f"sense {f('window_uncached_sense_ms_per_cycle')} ms a cycle "
+        f"({f('window_ray_cache_sense_speedup')} x the cached cast's), real-time factor "
+        f"{f('window_uncached_realtime_factor')} x.",
     ]
 
 
