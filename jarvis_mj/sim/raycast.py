@@ -7,8 +7,8 @@ floor and the bench. Two facts cut that without changing a single distance:
 
 * **The static cell is cast once per camera pose.** Geoms on bodies welded to the world (the
   floor, the bench, the robot's base, a standing person's torso) do not move within an episode:
-  their nearest hit along each pixel's ray is cached per pixel (with a model copy in which
-  every moving geom is in a group the camera does not see) and cast again only when the camera
+  their nearest hit along each pixel's ray is cached per pixel (cast with every moving geom
+  put in a group the camera does not see for the duration) and cast again only when the camera
   moves.
 * **A moving geom is cast only where it can be.** Each cycle, every moving geom's bounding box
   (``geom_aabb`` at its pose) is projected into the image; only the pixels inside one of those
@@ -87,10 +87,10 @@ class WindowCaster:
         # (those are cast whatever their group); otherwise every ray is cast against everything.
         self.split = cache and bool(unseen_groups.size) and not bool((always & ~static).any())
         self._moving = np.flatnonzero(moving)
-        self._static_model: mujoco.MjModel | None = None
-        if self.split:
-            self._static_model = _copy_model(model)
-            self._static_model.geom_group[moving] = int(unseen_groups[0])
+        # The static pass hides the moving geoms in a group the camera does not see, for the
+        # duration of the cast only (geom groups matter to ray casts and rendering, not to
+        # the physics; a model copy would cost ~40 MB and ~25 ms an episode).
+        self._hide_group = int(unseen_groups[0]) if unseen_groups.size else 0
         height, width = rays_optical.shape[:2]
         self._static = np.full((height, width), np.nan)
         self._static_key = b""
@@ -118,8 +118,7 @@ class WindowCaster:
         todo = np.isnan(static)
         if todo.any():
             rows, cols = np.nonzero(todo)
-            assert self._static_model is not None
-            static[todo] = self._cast(self._static_model, data, pose, rows + r0, cols + c0, 1)
+            static[todo] = self._cast_static(data, pose, rows + r0, cols + c0)
         out = static.copy()
         mask = self._moving_mask(data, pose, window)
         if mask.any():
@@ -130,6 +129,19 @@ class WindowCaster:
             near[hit] = moving[hit]
             out[mask] = near
         return out
+
+    def _cast_static(
+        self, data: mujoco.MjData, pose: np.ndarray, rows: np.ndarray, cols: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`_cast` against the static geoms alone: the moving ones in an unseen group
+        while it runs, their groups restored after."""
+        groups = self.model.geom_group
+        saved = groups[self._moving].copy()
+        groups[self._moving] = self._hide_group
+        try:
+            return self._cast(self.model, data, pose, rows, cols, 1)
+        finally:
+            groups[self._moving] = saved
 
     def _cast(
         self,
@@ -198,10 +210,3 @@ class WindowCaster:
             if ra < rb and ca < cb:
                 mask[ra - r0 : rb - r0, ca - c0 : cb - c0] = True
         return mask
-
-
-def _copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
-    """A copy of ``model`` whose geom groups can change without touching the original."""
-    import copy
-
-    return copy.copy(model)

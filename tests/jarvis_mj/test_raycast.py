@@ -53,9 +53,11 @@ def test_a_moved_camera_recasts_the_static_cell(episode) -> None:  # type: ignor
     cam, plain = ep.camera, _plain(ep)
     pose = world_from_optical(ep.data, cam._cam_id)
     window = (150, 330, 240, 420)
+    groups = ep.model.geom_group.copy()
     np.testing.assert_array_equal(
         plain.distances(ep.data, pose, window), cam._caster.distances(ep.data, pose, window)
     )
+    np.testing.assert_array_equal(ep.model.geom_group, groups)  # hidden only during the cast
     bumped = pose.copy()
     bumped[:3, :3] = Rotation.from_rotvec([0.0, 0.05, 0.02]).as_matrix() @ pose[:3, :3]
     bumped[:3, 3] += [0.02, -0.01, 0.0]
