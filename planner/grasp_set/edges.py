@@ -62,16 +62,20 @@ class BoardEdges:
         self.origin = np.asarray(grasp.position, dtype=float)
         self.x, self.y0, self.z0 = rot[:, 0].copy(), rot[:, 1].copy(), rot[:, 2].copy()
         tip, back = (np.zeros(3), np.zeros(3)) if gripper is None else gripper
+        # The gripper's own capsule, whose points are dropped (radius² < 0: none).
+        self_capsule = (
+            np.asarray(tip, dtype=np.float64),
+            np.asarray(back, dtype=np.float64),
+            SELF_LENGTH_M,
+            SELF_RADIUS_M**2 if gripper is not None else -1.0,
+        )
         # (K, 2) in-plane coordinates of the points kept (one compiled pass)
         self.uv = _k.plane_coords(
             np.ascontiguousarray(points, dtype=np.float64),
             self.origin,
             self.y0,
             self.z0,
-            np.asarray(tip, dtype=np.float64),
-            np.asarray(back, dtype=np.float64),
-            SELF_LENGTH_M,
-            SELF_RADIUS_M**2 if gripper is not None else -1.0,
+            *self_capsule,
         )
         self.pad_half_width_m = float(pad_half_width_m)
         self.edge_depth_m = float(edge_depth_m)
@@ -91,10 +95,7 @@ class BoardEdges:
                 self.x,
                 self.y0,
                 self.z0,
-                np.asarray(tip, dtype=np.float64),
-                np.asarray(back, dtype=np.float64),
-                SELF_LENGTH_M,
-                SELF_RADIUS_M**2 if gripper is not None else -1.0,
+                *self_capsule,
                 config.obstacle_min_height_m,
                 config.obstacle_max_height_m,
             )
