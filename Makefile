@@ -23,15 +23,21 @@ $(BIN)/.installed: pyproject.toml $(LOCK)
 	$(BIN)/pip check
 	touch $@
 
-lock: $(BIN)/.installed
+# The lock targets need only the locked uv, not an install that matches pyproject.toml (after an
+# edit to pyproject.toml the old lock no longer satisfies it): order-only on the venv's uv.
+$(BIN)/uv:
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --require-hashes --no-deps -r $(LOCK)
+
+lock: | $(BIN)/uv
 	$(BIN)/uv pip compile $(LOCK_ARGS) -o $(LOCK)
 
-lock-upgrade: $(BIN)/.installed
+lock-upgrade: | $(BIN)/uv
 	$(BIN)/uv pip compile $(LOCK_ARGS) --upgrade -o $(LOCK)
 
 # Re-resolves into a copy of the lock (uv keeps the copy's pins where they still satisfy
 # pyproject.toml), so it differs only when pyproject.toml asks for something the lock lacks.
-lock-check: $(BIN)/.installed
+lock-check: | $(BIN)/uv
 	@tmp=$$(mktemp) && cp $(LOCK) $$tmp && $(BIN)/uv pip compile $(LOCK_ARGS) -o $$tmp \
 	  && if diff -u $(LOCK) $$tmp > $$tmp.diff; then echo "$(LOCK) matches pyproject.toml"; \
 	  else cat $$tmp.diff; echo "$(LOCK) is out of date with pyproject.toml: run make lock" >&2; exit 1; fi
