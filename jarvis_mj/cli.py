@@ -94,6 +94,18 @@ def _parser() -> argparse.ArgumentParser:
     ep.add_argument("--rrd", type=Path, help="save a Rerun recording here")
     ep.add_argument("--spawn", action="store_true", help="open the Rerun viewer live")
     ep.add_argument("--json", type=Path, help="write the episode record here")
+    ep.add_argument(
+        "--mcap",
+        type=Path,
+        metavar="PATH",
+        help="write the episode as a ROS 2 bag: PATH.mcap a file, otherwise a rosbag2 folder",
+    )
+    ep.add_argument(
+        "--depth-encoding",
+        choices=["32FC1", "16UC1"],
+        default="32FC1",
+        help="the bag's depth images: 32FC1 metres (exact, default) or 16UC1 millimetres",
+    )
     _sensing_flag(ep)
     _variant_flag(ep)
 
@@ -105,6 +117,12 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--resume", action="store_true", help="skip episodes already in --json")
     ev.add_argument("--min-success", type=_fraction, help="exit 1 if a scenario falls below")
     ev.add_argument("--record-failures", type=Path, help="save an .rrd of each failed episode")
+    ev.add_argument(
+        "--mcap-failures",
+        type=Path,
+        metavar="DIR",
+        help="save a ROS 2 .mcap of each failed episode",
+    )
     ev.add_argument("--no-progress", action="store_true")
     _executor_flags(ev)
     _sensing_flag(ev)
@@ -134,6 +152,30 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("variants", help="list the built-in variants")
     sub.add_parser("splits", help="list the built-in benchmark splits")
 
+    pc = sub.add_parser(
+        "perceive",
+        help="run perception on a recorded ROS 2 bag (MCAP or SQLite)",
+        description="Perception on every depth frame of a ROS 2 bag: a rosbag2 folder, a .mcap "
+        "or a .db3 file (read with rosbags; no ROS installation). See docs/ros.md.",
+    )
+    pc.add_argument("bag", type=Path, help="the bag: a rosbag2 folder, a .mcap or a .db3 file")
+    pc.add_argument("--depth-topic", help="sensor_msgs/Image depth topic (16UC1 or 32FC1)")
+    pc.add_argument("--camera-info-topic", help="default: camera_info beside the depth topic")
+    pc.add_argument("--skeleton", choices=["tf", "markers"], default="tf")
+    pc.add_argument("--hand", choices=["left", "right", "auto"], default="auto")
+    pc.add_argument("--elbow-frame", help="TF frame of the elbow (default <side>_elbow_1)")
+    pc.add_argument("--hand-frame", help="TF frame of the hand (default <side>_hand_1)")
+    pc.add_argument("--markers-topic", help="visualization_msgs/MarkerArray skeleton topic")
+    pc.add_argument("--elbow-marker", type=int, help="elbow marker id %% 100 (Azure Kinect: 6/13)")
+    pc.add_argument("--hand-marker", type=int, help="hand marker id %% 100 (Azure Kinect: 8/15)")
+    pc.add_argument("--world-frame", default="world", help="the fixed frame, z up")
+    pc.add_argument("--base-frame", default="base_link", help="the robot base's frame")
+    pc.add_argument("--max-gap", type=float, default=0.1, help="widest skeleton gap bridged [s]")
+    pc.add_argument("--self-filter", choices=["auto", "on", "off"], default="auto")
+    pc.add_argument("--config", type=Path, help="TOML with a [perception] table (sections nested)")
+    pc.add_argument("--json", type=Path, help="write one JSON line per frame here")
+    pc.add_argument("--rrd", type=Path, help="save a Rerun recording here")
+
     bp = sub.add_parser("bench", help="run a benchmark from bench/")
     bp.add_argument("name", choices=["perception", "planner", "loop"])
     return p
@@ -143,11 +185,20 @@ def _episode(args: argparse.Namespace) -> int:
     from jarvis_mj.episode.loop import build_episode
 
     episode = build_episode(args.scenario, args.seed, sensing=args.sensing, variant=args.variant)
-    observer = None
+    observers: list[Any] = []
     if args.rrd is not None or args.spawn:
         from jarvis_mj.viz import Recorder
 
-        observer = Recorder(rrd_path=args.rrd, spawn=args.spawn)
+        observers.append(Recorder(rrd_path=args.rrd, spawn=args.spawn))
+    if args.mcap is not None:
+        from jarvis_mj.ros.export import McapRecorder
+
+        observers.append(McapRecorder(args.mcap, depth_encoding=args.depth_encoding))
+    observer = None
+    if observers:
+        from jarvis_mj.ros.export import Observers
+
+        observer = observers[0] if len(observers) == 1 else Observers(*observers)
     result = episode.run(observer)
     record = result.to_dict()
     if args.json is not None:
@@ -164,6 +215,58 @@ def _episode(args: argparse.Namespace) -> int:
     )
     if args.json is not None:
         print(f"record: {args.json}")
+    if args.rrd is not None:
+        print(f"Rerun recording: {args.rrd}  (view with: rerun {args.rrd})")
+    if args.mcap is not None:
+        print(f"ROS 2 bag: {args.mcap}  (perceive it with: jarvis-mj perceive {args.mcap})")
+    return 0
+
+
+def _perceive(args: argparse.Namespace) -> int:
+    from jarvis_mj.ros.bag import BagOptions
+    from jarvis_mj.ros.messages import BagError
+    from jarvis_mj.ros.perceive import perceive_bag
+
+    options = BagOptions(
+        depth_topic=args.depth_topic,
+        camera_info_topic=args.camera_info_topic,
+        skeleton=args.skeleton,
+        hand=args.hand,
+        elbow_frame=args.elbow_frame,
+        hand_frame=args.hand_frame,
+        markers_topic=args.markers_topic,
+        elbow_marker=args.elbow_marker,
+        hand_marker=args.hand_marker,
+        world_frame=args.world_frame,
+        base_frame=args.base_frame,
+        max_gap_s=args.max_gap,
+    )
+    out = None
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        out = args.json.open("w")
+    failed: BagError | None = None
+    try:
+        summary = perceive_bag(
+            args.bag,
+            options,
+            config_path=args.config,
+            self_filter=args.self_filter,
+            json_out=out,
+            rrd=args.rrd,
+        )
+    except BagError as exc:
+        failed = exc
+    finally:
+        if out is not None:
+            out.close()
+    if failed is not None:
+        if args.json is not None:
+            print(f"results so far: {args.json}", file=sys.stderr)
+        raise failed
+    print(f"{args.bag}: {summary.line()}")
+    if args.json is not None:
+        print(f"results: {args.json}")
     if args.rrd is not None:
         print(f"Rerun recording: {args.rrd}  (view with: rerun {args.rrd})")
     return 0
@@ -236,6 +339,7 @@ def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
             resume=args.resume,
             progress=not args.no_progress,
             record_failures=args.record_failures,
+            mcap_failures=args.mcap_failures,
             executor=args.executor,
             address=args.address,
             sensing=args.sensing,
@@ -333,6 +437,8 @@ def main(argv: list[str] | None = None) -> int:
             return _episode(args)
         if args.command == "eval":
             return _eval(args, argv)
+        if args.command == "perceive":
+            return _perceive(args)
         if args.command == "benchmark":
             return _benchmark(args, argv)
         if args.command == "scenarios":

@@ -41,7 +41,7 @@ from jarvis_mj.episode.scoring import CLEARANCE_RANGE_M
 if TYPE_CHECKING:
     from jarvis_mj.episode.loop import Episode
     from jarvis_mj.episode.scoring import EpisodeResult
-    from perception import DepthFrame, PerceptionResult
+    from perception import CameraIntrinsics, DepthFrame, PerceptionResult
     from planner import Command
 
 __all__ = ["METRIC_PANELS", "Recorder", "blueprint"]
@@ -277,12 +277,12 @@ class Recorder:
             self.log_depth(frame)
         skeleton = episode.last_skeleton
         if skeleton is not None:
-            self._log_skeleton("raw", skeleton, (200, 200, 200))
+            self.log_skeleton("raw", skeleton)
         if result is not None:
             self.log_perception(result)
         self.log_command(command)
         self.log_metrics(episode, result, command)
-        self._cycle += 1
+        self.advance()
 
     def on_event(self, episode: Episode, text: str) -> None:
         """A text event (phase change, perception status change, contact) at the current time."""
@@ -310,7 +310,11 @@ class Recorder:
     # -- what is logged -----------------------------------------------------------------
     def log_camera_calibration(self, episode: Episode) -> None:
         """Static pinhole of the depth camera at ``world/camera`` (scaled to the logged image)."""
-        k, s = episode.camera.intrinsics, self.depth_stride
+        self.log_pinhole(episode.camera.intrinsics, static=True)
+
+    def log_pinhole(self, intrinsics: CameraIntrinsics, static: bool = False) -> None:
+        """The pinhole of a depth camera at ``world/camera`` (scaled to the logged image)."""
+        k, s = intrinsics, self.depth_stride
         width, height = -(-k.width // s), -(-k.height // s)
         # Pixel centres sit at integer coordinates: (u + 0.5) scales with the image.
         cx, cy = (k.cx + 0.5) / s - 0.5, (k.cy + 0.5) / s - 0.5
@@ -323,7 +327,7 @@ class Recorder:
                 camera_xyz=rr.ViewCoordinates.RDF,
                 image_plane_distance=0.3,
             ),
-            static=True,
+            static=static,
         )
 
     def log_bodies(self, episode: Episode) -> None:
@@ -436,9 +440,16 @@ class Recorder:
         grasp = result.grasp
         self._show("grasp", None if grasp is None else _axes(grasp.position, grasp.rotation))
         if result.skeleton is not None:
-            self._log_skeleton("filtered", result.skeleton, _PERCEIVED)
+            self.log_skeleton("filtered", result.skeleton)
 
-    def _log_skeleton(self, which: str, skeleton: Any, color: Any) -> None:
+    def advance(self) -> None:
+        """One camera cycle logged (depth images are logged every ``depth_every``-th)."""
+        self._cycle += 1
+
+    def log_skeleton(self, which: str, skeleton: Any) -> None:
+        """The tracker's (``raw``) or perception's (``filtered``) elbow and hand at
+        ``world/skeleton/<which>``."""
+        color = _PERCEIVED if which == "filtered" else (200, 200, 200)
         pts = np.array([skeleton.elbow, skeleton.hand], dtype=np.float32)
         if np.all(np.isfinite(pts)):
             self._log(

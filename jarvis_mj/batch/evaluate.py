@@ -56,22 +56,32 @@ def _run_one(
     record_failures: str | None = None,
     sensing: str = DEFAULT_SENSING,
     variant: str = DEFAULT_VARIANT,
+    mcap_failures: str | None = None,
 ) -> dict[str, Any]:
     scenario, seed = job
     from jarvis_mj.episode.loop import run_episode
 
     try:
         record = run_episode(scenario, seed, sensing=sensing, variant=variant).to_dict()
-        if record_failures and not record["success"]:
-            # Same scenario + seed + sensing + variant => the same episode: replay it, recorder
-            # on.
+        if (record_failures or mcap_failures) and not record["success"]:
+            # Same scenario + seed + sensing + variant => the same episode: replay it, the
+            # recorders on.
+            from jarvis_mj.ros.export import McapRecorder, Observers
             from jarvis_mj.viz import Recorder
 
             safe = Path(scenario).stem.replace("/", "_")
             tag = "" if variant == DEFAULT_VARIANT else f"_{Path(variant).stem}"
-            path = Path(record_failures) / f"{safe}{tag}_seed{seed}.rrd"
-            run_episode(scenario, seed, Recorder(rrd_path=path), sensing=sensing, variant=variant)
-            record["rrd"] = str(path)
+            stem = f"{safe}{tag}_seed{seed}"
+            observers: list[Any] = []
+            if record_failures:
+                record["rrd"] = str(Path(record_failures) / f"{stem}.rrd")
+                observers.append(Recorder(rrd_path=record["rrd"]))
+            if mcap_failures:
+                path = Path(mcap_failures) / f"{stem}.mcap"
+                path.unlink(missing_ok=True)  # a resumed batch replays the episode again
+                record["mcap"] = str(path)
+                observers.append(McapRecorder(path))
+            run_episode(scenario, seed, Observers(*observers), sensing=sensing, variant=variant)
         return record
     except Exception as exc:  # a crash is a result to report, never a lost episode
         return {
@@ -279,6 +289,7 @@ def run_batch(
     on_record: Any = None,
     record_failures: Path | None = None,
     executor: str = "process",
+    mcap_failures: Path | None = None,
     address: str | None = None,
     sensing: str = DEFAULT_SENSING,
     variant: str = DEFAULT_VARIANT,
@@ -329,6 +340,7 @@ def run_batch(
         run = functools.partial(
             _run_one,
             record_failures=None if record_failures is None else str(record_failures),
+            mcap_failures=None if mcap_failures is None else str(mcap_failures),
             sensing=sensing,
             variant=variant,
         )
