@@ -254,6 +254,7 @@ def _perceive(args: argparse.Namespace) -> int:
             self_filter=args.self_filter,
             json_out=out,
             rrd=args.rrd,
+            on_warning=lambda text: print(f"jarvis-mj: warning: {text}", file=sys.stderr),
         )
     except BagError as exc:
         failed = exc

@@ -21,6 +21,7 @@ PACKAGES = (
     "jarvis_mj.episode",
     "jarvis_mj.config",
     "jarvis_mj.batch",
+    "jarvis_mj.ros",
 )
 
 

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import bisect
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,7 +53,6 @@ __all__ = [
     "BagOptions",
     "BagTruncated",
     "read_frames",
-    "topics",
 ]
 
 AZURE_KINECT_JOINTS = {
@@ -91,7 +90,8 @@ class BagOptions:
             present; both present: the one whose hand is nearer the robot's base).
         elbow_frame, hand_frame: the TF frames of the joints (``tf``; None: openni_tracker's
             ``<side>_elbow_1``, ``<side>_hand_1``); with them ``hand`` is not consulted.
-        markers_topic: the ``MarkerArray`` topic (``markers``; None: the bag's only one).
+        markers_topic: the ``MarkerArray`` topic (``markers``; None: ``/body_tracking_data``, the
+            Azure Kinect driver's, or the bag's only one).
         elbow_marker, hand_marker: the joints' ``id % 100`` (``markers``; None: Azure Kinect's).
         world_frame: the fixed frame perception works in (z up).
         base_frame: the robot base's frame (the robot reference, the self-filter's placement).
@@ -150,31 +150,81 @@ class BagFrame:
     read_ms: float = 0.0
 
 
-def topics(reader: Any) -> dict[str, str]:
-    """{topic: message type} of an open ``AnyReader``."""
-    return {c.topic: c.msgtype for c in reader.connections}
+class _Source:
+    """Where a bag's messages come from: ``rosbags``' reader, or, for an MCAP file whose end is
+    lost, a forward scan (:mod:`jarvis_mj.ros.mcap_scan`)."""
+
+    def __init__(self, path: Path) -> None:
+        from rosbags.highlevel import AnyReader
+
+        from jarvis_mj.ros.messages import typestore
+
+        self.path = path
+        self.scanned = False
+        if not path.exists():
+            raise BagError(f"{path}: no such bag; accepted: {_ACCEPTED}")
+        try:
+            self.reader: Any = AnyReader([path], default_typestore=typestore())
+            self.reader.open()
+        except Exception as exc:  # rosbags' own kinds, struct and OS errors
+            if path.is_file() and _starts_as_mcap(path):
+                self._start_scan()
+                return
+            raise BagError(
+                f"{path}: cannot open as a ROS 2 bag ({type(exc).__name__}: {exc}); accepted: "
+                f"{_ACCEPTED}"
+            ) from None
+        self.topics = {c.topic: c.msgtype for c in self.reader.connections}
+
+    def _start_scan(self) -> None:
+        from jarvis_mj.ros.mcap_scan import ScanTruncated, scan
+
+        self.scanned, self.reader = True, None
+        self.topics = {}
+        try:
+            for channel, _, _ in scan(self.path):
+                self.topics.setdefault(channel.topic, channel.msgtype)
+        except ScanTruncated:
+            pass
+
+    def messages(self, wanted: set[str]) -> Iterator[tuple[str, str, int, bytes]]:
+        """(topic, message type, log time [ns], serialized message) of the wanted topics, in
+        log order (file order for a scanned bag)."""
+        if not self.scanned:
+            conns = [c for c in self.reader.connections if c.topic in wanted]
+            for conn, log_ns, raw in self.reader.messages(connections=conns):
+                yield conn.topic, conn.msgtype, log_ns, raw
+            return
+        from jarvis_mj.ros.mcap_scan import scan
+
+        for channel, log_ns, raw in scan(self.path):
+            if channel.topic in wanted:
+                if channel.encoding != "cdr":
+                    raise BagError(
+                        f"{channel.topic}: message encoding {channel.encoding!r}; accepted: cdr (ROS 2)"
+                    )
+                yield channel.topic, channel.msgtype, log_ns, raw
+
+    def deserialize(self, raw: bytes, msgtype: str) -> Any:
+        if not self.scanned:
+            return self.reader.deserialize(raw, msgtype)
+        from jarvis_mj.ros.messages import typestore
+
+        return typestore().deserialize_cdr(raw, msgtype)
+
+    def close(self) -> None:
+        if self.reader is not None:
+            self.reader.close()
 
 
-def _open(path: Path) -> Any:
-    from rosbags.highlevel import AnyReader, AnyReaderError
+_ACCEPTED = "a rosbag2 folder (metadata.yaml), a .mcap or a .db3 file"
 
-    from jarvis_mj.ros.messages import typestore
 
-    if not path.exists():
-        raise BagError(
-            f"{path}: no such bag; accepted: a rosbag2 folder (metadata.yaml), a .mcap or a .db3 file"
-        )
-    try:
-        reader = AnyReader([path], default_typestore=typestore())
-        reader.open()
-    except (AnyReaderError, Exception) as exc:  # rosbags raises its own kinds, struct and OS errors
-        if isinstance(exc, BagError):
-            raise
-        raise BagError(
-            f"{path}: cannot open as a ROS 2 bag ({type(exc).__name__}: {exc}); accepted: a rosbag2 "
-            "folder (metadata.yaml), a .mcap or a .db3 file"
-        ) from None
-    return reader
+def _starts_as_mcap(path: Path) -> bool:
+    from jarvis_mj.ros.mcap_scan import MAGIC
+
+    with path.open("rb") as f:
+        return f.read(len(MAGIC)) == MAGIC
 
 
 def _pick_topic(
@@ -384,8 +434,14 @@ class _Reader:
         )
 
 
-def read_frames(path: Path | str, options: BagOptions | None = None) -> Iterator[BagFrame]:
-    """The bag's depth frames with their skeleton and joint state (see the module docstring).
+def read_frames(
+    path: Path | str,
+    options: BagOptions | None = None,
+    on_warning: Callable[[str], None] | None = None,
+) -> Iterator[BagFrame]:
+    """The bag's depth frames with their skeleton and joint state (see the module docstring);
+    ``on_warning`` hears of what was read around (images before any camera info, a bag read
+    by a forward scan because its index is lost).
 
     Raises:
         BagError: a topic missing or of the wrong type, an unknown encoding, no camera info, no
@@ -396,9 +452,11 @@ def read_frames(path: Path | str, options: BagOptions | None = None) -> Iterator
 
     o = options or BagOptions()
     path = Path(path)
-    reader = _open(path)
+    source = _Source(path)
+    if source.scanned and on_warning is not None:
+        on_warning(f"{path}: the MCAP has no index or footer (cut short?): read from the start")
     try:
-        have = topics(reader)
+        have = source.topics
         depth_topic = _pick_topic(have, o.depth_topic, IMAGE_TYPE, "--depth-topic", rn.DEPTH_TOPIC)
         sibling = depth_topic.rsplit("/", 1)[0] + "/camera_info"
         info_topic = _pick_topic(
@@ -407,16 +465,15 @@ def read_frames(path: Path | str, options: BagOptions | None = None) -> Iterator
         markers_topic = None
         if o.skeleton == "markers":
             markers_topic = _pick_topic(
-                have, o.markers_topic, MARKERS_TYPE, "--markers-topic", None
+                have, o.markers_topic, MARKERS_TYPE, "--markers-topic", "/body_tracking_data"
             )
-        wanted = {depth_topic, info_topic, "/tf", "/tf_static", rn.JOINT_STATES_TOPIC}
+        wanted = {depth_topic, info_topic, rn.TF_TOPIC, rn.TF_STATIC_TOPIC, rn.JOINT_STATES_TOPIC}
         if markers_topic is not None:
             wanted.add(markers_topic)
-        conns = [c for c in reader.connections if c.topic in wanted]
         state = _Reader(o)
         index = 0
         last_log = 0
-        messages = reader.messages(connections=conns)
+        messages = source.messages(wanted)
         while True:
             try:
                 item = next(messages)
@@ -424,25 +481,24 @@ def read_frames(path: Path | str, options: BagOptions | None = None) -> Iterator
                 break
             except BagError:
                 raise
-            except Exception as exc:  # rosbags' reader errors, struct errors, EOF, zstd errors
+            except Exception as exc:  # rosbags' reader errors, a scan's end, struct, zstd, EOF
                 while state.pending:
                     yield state.finish(state.pending.popleft())
+                why = getattr(exc, "why", None) or f"{type(exc).__name__}: {exc}"
                 raise BagTruncated(
                     f"{path}: the bag is damaged or truncated after {index} images (log time "
-                    f"{last_log * 1e-9:.3f} s: {type(exc).__name__}: {exc}); the frames before it "
-                    "were read"
+                    f"{last_log * 1e-9:.3f} s: {why}); the {index} images before it were read"
                 ) from None
-            conn, log_ns, raw = item
+            topic, msgtype, log_ns, raw = item
             last_log = log_ns
             t0 = time.perf_counter()
             try:
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg = source.deserialize(raw, msgtype)
             except Exception as exc:
                 raise BagError(
-                    f"{conn.topic}: a {conn.msgtype} message at log time {log_ns * 1e-9:.3f} s "
+                    f"{topic}: a {msgtype} message at log time {log_ns * 1e-9:.3f} s "
                     f"does not deserialize ({type(exc).__name__}: {exc})"
                 ) from None
-            topic = conn.topic
             if topic == depth_topic:
                 stamp = ns_from_stamp(msg.header.stamp)
                 if state.last_stamp is not None and stamp < state.last_stamp:
@@ -473,8 +529,8 @@ def read_frames(path: Path | str, options: BagOptions | None = None) -> Iterator
                 index += 1
             elif topic == info_topic:
                 state.camera_info = intrinsics_from_camera_info(msg, topic)
-            elif topic in ("/tf", "/tf_static"):
-                state.tf.add(msg, static=topic == "/tf_static")
+            elif topic in (rn.TF_TOPIC, rn.TF_STATIC_TOPIC):
+                state.tf.add(msg, static=topic == rn.TF_STATIC_TOPIC)
                 if o.skeleton == "tf" and any(
                     str(ts.child_frame_id).lstrip("/")
                     in {f for s in state.joint_frames() for f in s[1:]}
@@ -498,17 +554,17 @@ def read_frames(path: Path | str, options: BagOptions | None = None) -> Iterator
             raise BagError(
                 f"{info_topic}: no CameraInfo in the bag; perception needs the camera's intrinsics"
             )
-        if state.frames_without_info:
-            raise BagError(
-                f"{info_topic}: the first {state.frames_without_info} images came before any "
-                "CameraInfo and were skipped"
+        if state.frames_without_info and on_warning is not None:
+            on_warning(
+                f"{depth_topic}: the first {state.frames_without_info} images came before any "
+                f"CameraInfo on {info_topic} and were skipped"
             )
         if not state.skeleton_seen:
             names = sorted({f for s in state.joint_frames() for f in s[1:]})
-            source = f"TF frames {names}" if o.skeleton == "tf" else f"markers on {markers_topic}"
+            what = f"TF frames {names}" if o.skeleton == "tf" else f"markers on {markers_topic}"
             raise BagError(
-                f"the skeleton was never seen: no {source}; accepted: --skeleton tf with "
+                f"the skeleton was never seen: no {what}; accepted: --skeleton tf with "
                 "--elbow-frame/--hand-frame, or --skeleton markers"
             )
     finally:
-        reader.close()
+        source.close()

@@ -64,18 +64,27 @@ class BagWriter:
     """A ROS 2 bag being written: ``path`` a ``.mcap`` file, or a rosbag2 directory otherwise.
 
     A ``.mcap`` path is written as a bag directory beside it and its one MCAP file moved into
-    place on :meth:`close` (the MCAP holds rosbag2's metadata record itself). Chunks are
-    zstd-compressed. The path must not exist.
+    place on :meth:`close` (the MCAP holds rosbag2's metadata record itself). ``storage`` is
+    ``mcap`` (chunks zstd-compressed) or ``sqlite3`` (a directory of one ``.db3``, each message
+    zstd-compressed). The path must not exist.
     """
 
-    def __init__(self, path: Path | str) -> None:
+    STORAGES = ("mcap", "sqlite3")
+
+    def __init__(self, path: Path | str, storage: str = "mcap") -> None:
         from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
+        if storage not in self.STORAGES:
+            raise ConfigError(f"storage must be one of {list(self.STORAGES)}; got {storage!r}")
         self.path = Path(path)
         if self.path.exists():
             raise ConfigError(f"--mcap {self.path} exists already; give a new path")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         self._single = self.path.suffix == ".mcap"
+        if self._single and storage != "mcap":
+            raise ConfigError(
+                f"{self.path}: a .mcap path is an MCAP bag; give a folder for {storage}"
+            )
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         self._dir = (
             self.path.with_name(f".{self.path.stem}.{os.getpid()}.tmp")
             if self._single
@@ -83,8 +92,10 @@ class BagWriter:
         )
         if self._dir.exists():
             shutil.rmtree(self._dir)
-        self._writer = Writer(self._dir, version=9, storage_plugin=StoragePlugin.MCAP)
-        self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self._writer = Writer(self._dir, version=9, storage_plugin=plugin)
+        mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.MESSAGE
+        self._writer.set_compression(mode, CompressionFormat.ZSTD)
         self._writer.open()
         self._connections: dict[str, Any] = {}
         self._store = typestore()
@@ -223,10 +234,19 @@ class McapRecorder:
         path: a ``.mcap`` file, or a rosbag2 directory; must not exist.
         depth_encoding: ``32FC1`` (float32 metres, exact) or ``16UC1`` (millimetres).
         markers: also publish the perception markers and poses (the ``/jarvis/...`` topics).
+        start_s, stop_s: publish only the cycles in this span of simulated time [s] (the
+            static transforms always); None: from the start, to the end.
+        storage: ``mcap``, or ``sqlite3`` (``path`` a folder).
     """
 
     def __init__(
-        self, path: Path | str, depth_encoding: str = "32FC1", markers: bool = True
+        self,
+        path: Path | str,
+        depth_encoding: str = "32FC1",
+        markers: bool = True,
+        start_s: float | None = None,
+        stop_s: float | None = None,
+        storage: str = "mcap",
     ) -> None:
         if depth_encoding not in DEPTH_ENCODINGS:
             raise ConfigError(
@@ -235,6 +255,7 @@ class McapRecorder:
         self.path = Path(path)
         self.depth_encoding = depth_encoding
         self.markers = markers
+        self.start_s, self.stop_s, self.storage = start_s, stop_s, storage
         self._bag: BagWriter | None = None
         self._calibration: np.ndarray | None = None
         self._last_frame: DepthFrame | None = None
@@ -271,7 +292,7 @@ class McapRecorder:
 
     # -- observer protocol --------------------------------------------------------------------
     def on_start(self, episode: Episode) -> None:
-        self._bag = BagWriter(self.path)
+        self._bag = BagWriter(self.path, self.storage)
         self._side = offering_side(episode)
         self._statics(episode, episode.believed_calibration(), self._now(episode))
 
@@ -286,6 +307,11 @@ class McapRecorder:
         assert bag is not None
         types = typestore().types
         now = self._now(episode)
+        t = float(episode.data.time)
+        if (self.start_s is not None and t < self.start_s) or (
+            self.stop_s is not None and t > self.stop_s
+        ):
+            return
         new_frame = frame is not None and frame is not self._last_frame
         if (
             new_frame

@@ -79,10 +79,10 @@ def _types() -> dict[str, Any]:
 
 
 def stamp_from_ns(ns: int) -> Any:
-    """``builtin_interfaces/Time`` of an integer nanosecond stamp (>= 0)."""
+    """``builtin_interfaces/Time`` of an integer nanosecond stamp (0 to 2^31 s: ``sec`` is int32)."""
     ns = int(ns)
-    if ns < 0:
-        raise ValueError(f"a ROS stamp must be >= 0 ns; got {ns}")
+    if not 0 <= ns < 2**31 * 1_000_000_000:
+        raise ValueError(f"a ROS stamp must be >= 0 ns and < 2^31 s (sec is int32); got {ns} ns")
     return _types()["builtin_interfaces/msg/Time"](
         sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
     )

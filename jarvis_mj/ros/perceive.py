@@ -173,7 +173,8 @@ class PerceiveSummary:
     frames: int = 0
     statuses: Counter[str] = field(default_factory=Counter)
     self_filter: bool = False
-    wall_s: float = 0.0
+    wall_s: float = 0.0  # reading and perception, the setup left out
+    setup_s: float = 0.0  # the Perceiver and the robot's model for the self-filter, once
     read_ms: list[float] = field(default_factory=list)
     perceive_ms: list[float] = field(default_factory=list)
 
@@ -191,7 +192,7 @@ class PerceiveSummary:
             f"{self.frames} frames ({st}); self-filter {'on' if self.self_filter else 'off'}; "
             f"{self.frames_per_s:.0f} frames/s reading and perception (read "
             f"{med(self.read_ms):.2f} ms, self-filter and perception {med(self.perceive_ms):.2f} ms "
-            "a frame, median)"
+            f"a frame, median; setup {self.setup_s:.1f} s)"
         )
 
 
@@ -216,6 +217,7 @@ class BagPerception:
         config_path: Path | None = None,
         self_filter: str = "auto",
         rng: np.random.Generator | None = None,
+        on_warning: Callable[[str], None] | None = None,
     ) -> None:
         if self_filter not in SELF_FILTER_MODES:
             raise ConfigError(
@@ -224,6 +226,7 @@ class BagPerception:
         self.path, self.options = Path(path), options or BagOptions()
         self.config, self.config_path = config, config_path
         self.self_filter_mode, self.rng = self_filter, rng
+        self.on_warning = on_warning
         self.perceiver: Perceiver | None = None
         self._mask: _SelfMask | None = None
         self.summary = PerceiveSummary()
@@ -251,7 +254,7 @@ class BagPerception:
         """(frame, result, self mask) for every frame, as each is made. ``summary.wall_s`` counts
         reading the bag (every message) and perception, not what the caller does in between."""
         s = self.summary
-        frames = read_frames(self.path, self.options)
+        frames = read_frames(self.path, self.options, self.on_warning)
         while True:
             t0 = time.perf_counter()
             bf = next(frames, None)
@@ -259,7 +262,10 @@ class BagPerception:
                 s.wall_s += time.perf_counter() - t0
                 return
             if self.perceiver is None:
+                t_setup = time.perf_counter()
                 self.perceiver = self._start(bf)
+                s.setup_s = time.perf_counter() - t_setup
+                t0 += s.setup_s  # the per-frame times leave the one-time setup out
             t1 = time.perf_counter()
             mask = None
             if self._mask is not None and _has_joints(bf):
@@ -284,11 +290,12 @@ def perceive_bag(
     json_out: IO[str] | None = None,
     rrd: Path | None = None,
     on_result: Callable[[dict[str, Any]], None] | None = None,
+    on_warning: Callable[[str], None] | None = None,
 ) -> PerceiveSummary:
     """Perceive every frame of a bag: JSON lines to ``json_out`` (flushed a line at a time), an
     ``.rrd`` to ``rrd``; the summary. A :class:`BagError` from the bag comes after the lines of
     every frame read before it."""
-    run = BagPerception(path, options, config, config_path, self_filter)
+    run = BagPerception(path, options, config, config_path, self_filter, on_warning=on_warning)
     recorder = None if rrd is None else _BagRecorder(rrd, Path(path).name)
     try:
         for bf, result, mask in run.run():

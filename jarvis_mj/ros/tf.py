@@ -91,7 +91,7 @@ class TfBuffer:
             )
         edge = self._edges.get(child)
         if edge is None or edge.static != static or edge.parent != parent:
-            if edge is not None and edge.parent != parent and self._is_ancestor(child, parent):
+            if child in self._chain(parent):
                 raise TfError(f"{parent!r} -> {child!r} would close a loop in the TF tree")
             edge = self._edges[child] = _Edge(parent=parent, static=static)
         t = np.array([transform.translation.x, transform.translation.y, transform.translation.z])
@@ -109,19 +109,10 @@ class TfBuffer:
         if len(edge.stamps) > self.max_history:
             del edge.stamps[0], edge.translations[0], edge.quats[0]
 
-    def _is_ancestor(self, frame: str, of: str) -> bool:
-        seen = 0
-        while of in self._edges and seen <= len(self._edges):
-            of = self._edges[of].parent
-            if of == frame:
-                return True
-            seen += 1
-        return False
-
     def _chain(self, frame: str) -> list[str]:
         """``frame`` and its ancestors up to the root."""
         chain = [frame]
-        while chain[-1] in self._edges:
+        while chain[-1] in self._edges and len(chain) <= len(self._edges):
             chain.append(self._edges[chain[-1]].parent)
         return chain
 
