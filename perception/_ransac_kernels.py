@@ -214,12 +214,128 @@ def principal(
 
 
 @jit
+def _moments_of(points: np.ndarray, idx: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """(centroid (3,), centred scatter (3, 3)) of the points ``idx[:m]`` (m ≥ 1, increasing),
+    two-pass: the same sums in the same order as :func:`moments` of their mask."""
+    sx = sy = sz = 0.0
+    for k in range(m):
+        i = idx[k]
+        sx += points[i, 0]
+        sy += points[i, 1]
+        sz += points[i, 2]
+    centroid = np.empty(3)
+    centroid[0], centroid[1], centroid[2] = sx / m, sy / m, sz / m
+    xx = xy = xz = yy = yz = zz = 0.0
+    for k in range(m):
+        i = idx[k]
+        x = points[i, 0] - centroid[0]
+        y = points[i, 1] - centroid[1]
+        z = points[i, 2] - centroid[2]
+        xx += x * x
+        xy += x * y
+        xz += x * z
+        yy += y * y
+        yz += y * z
+        zz += z * z
+    scatter = np.empty((3, 3))
+    scatter[0, 0], scatter[0, 1], scatter[0, 2] = xx, xy, xz
+    scatter[1, 0], scatter[1, 1], scatter[1, 2] = xy, yy, yz
+    scatter[2, 0], scatter[2, 1], scatter[2, 2] = xz, yz, zz
+    return centroid, scatter
+
+
+@jit
+def _principal_of(points: np.ndarray, idx: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`principal` of the points ``idx[:m]`` (m ≥ 1, increasing): the same result as
+    of their mask, without the passes over the points left out."""
+    centroid, scatter = _moments_of(points, idx, m)
+    ok, vecs = eigh3(scatter)
+    if not ok:
+        _, vecs = np.linalg.eigh(scatter)
+    return centroid, vecs
+
+
+@jit
+def _partition(a: np.ndarray, low: int, high: int) -> int:
+    """Partition ``a[low:high + 1]`` in place around the median of its first, middle and
+    last entries; returns the pivot's final index (numba's ``np.median`` step, the same
+    swaps, so the same order statistics come out, NaN included)."""
+    mid = (low + high) >> 1
+    if a[mid] < a[low]:
+        a[low], a[mid] = a[mid], a[low]
+    if a[high] < a[mid]:
+        a[high], a[mid] = a[mid], a[high]
+    if a[mid] < a[low]:
+        a[low], a[mid] = a[mid], a[low]
+    pivot = a[mid]
+    a[high], a[mid] = a[mid], a[high]
+    i = low
+    j = high - 1
+    while True:
+        while i < high and a[i] < pivot:
+            i += 1
+        while j >= low and pivot < a[j]:
+            j -= 1
+        if i >= j:
+            break
+        a[i], a[j] = a[j], a[i]
+        i += 1
+        j -= 1
+    a[i], a[high] = a[high], a[i]
+    return i
+
+
+@jit
+def _select(a: np.ndarray, k: int, low: int, high: int) -> float:
+    """The ``k``-th smallest entry of ``a[low:high + 1]``, partitioning it in place."""
+    i = _partition(a, low, high)
+    while i != k:
+        if i < k:
+            low = i + 1
+        else:
+            high = i - 1
+        i = _partition(a, low, high)
+    return a[k]
+
+
+@jit
+def median_inplace(a: np.ndarray, n: int) -> float:
+    """``np.median(a[:n])`` computed in place (``a[:n]`` is reordered): quickselect of the
+    middle entry, or the mean of the middle two, as numba's ``np.median`` does on its copy
+    (the same values; NaN for n = 0)."""
+    if n == 0:
+        return np.nan
+    half = n >> 1
+    if n & 1:
+        return _select(a, half, 0, n - 1)
+    k, low, high = half - 1, 0, n - 1
+    while True:  # the k-th and (k + 1)-th together
+        i = _partition(a, low, high)
+        if i < k:
+            low = i + 1
+        elif i > k + 1:
+            high = i - 1
+        elif i == k:
+            _select(a, k + 1, i + 1, high)
+            break
+        else:
+            _select(a, k, low, i - 1)
+            break
+    return (a[k] + a[k + 1]) / 2
+
+
+@jit
 def trimmed_fit(
     points: np.ndarray, mask: np.ndarray, use_mask: bool, iterations: int, k_sigma: float
 ) -> tuple[np.ndarray, float, np.ndarray]:
     """Least-squares plane of the (masked, ≥ 3) points refit ``iterations`` times on those
     within ``k_sigma`` robust sigmas (1.4826 · MAD of the residuals) of the previous fit.
-    Returns (unit normal (3,), offset, in-plane axes (3, 2))."""
+    Returns (unit normal (3,), offset, in-plane axes (3, 2)).
+
+    The fitted points travel as index lists (each fit reads only them) and the median is
+    taken in place on a scratch copy of the residuals (:func:`median_inplace`): the
+    arithmetic of the masked moments and of ``np.median``, without their passes and copy.
+    """
     n = points.shape[0]
     sel = np.empty(n, np.int64)  # indices of the points fitted
     m = 0
@@ -227,25 +343,30 @@ def trimmed_fit(
         if not use_mask or mask[i]:
             sel[m] = i
             m += 1
-    centroid, vecs = principal(points, mask, use_mask)
+    if m == 0:
+        centroid, vecs = principal(points, mask, use_mask)
+    else:
+        centroid, vecs = _principal_of(points, sel, m)
     resid = np.empty(m)
-    keep = np.zeros(n, np.bool_)
+    scratch = np.empty(m)
+    keep = np.empty(m, np.int64)  # indices of the points kept, increasing
     for _ in range(iterations):
         nx, ny, nz = vecs[0, 0], vecs[1, 0], vecs[2, 0]
         d = nx * centroid[0] + ny * centroid[1] + nz * centroid[2]
         for k in range(m):
             i = sel[k]
-            resid[k] = abs(nx * points[i, 0] + ny * points[i, 1] + nz * points[i, 2] - d)
-        cut = k_sigma * 1.4826 * np.median(resid) + 1e-9
+            r = abs(nx * points[i, 0] + ny * points[i, 1] + nz * points[i, 2] - d)
+            resid[k] = r
+            scratch[k] = r
+        cut = k_sigma * 1.4826 * median_inplace(scratch, m) + 1e-9
         kept = 0
-        keep[:] = False
         for k in range(m):
             if resid[k] <= cut:
-                keep[sel[k]] = True
+                keep[kept] = sel[k]
                 kept += 1
         if kept < 3 or kept == m:
             break
-        centroid, vecs = principal(points, keep, True)
+        centroid, vecs = _principal_of(points, keep, kept)
     normal = vecs[:, 0].copy()
     offset = -(normal[0] * centroid[0] + normal[1] * centroid[1] + normal[2] * centroid[2])
     return normal, offset, vecs[:, 1:].copy()

@@ -44,32 +44,84 @@ def _root(parent: np.ndarray, label: int) -> int:
     return label
 
 
-@jit
-def _raster_ordered(rows: np.ndarray, cols: np.ndarray, keep: np.ndarray, w: int) -> bool:
-    """True when the kept pixels come in strictly increasing raster order (an AoI cloud's
-    points do: the crop scans its window row by row)."""
-    last = -1
-    for i in range(rows.shape[0]):
-        if keep[i]:
-            key = rows[i] * w + cols[i]
-            if key <= last:
-                return False
-            last = key
-    return True
+_EMPTY = -1  # a grid cell of no kept pixel
+_KEPT = -2  # a kept pixel that is not a core pixel
+_CORE = -3  # a core pixel not labelled yet (labels are >= 0)
+
+
+@jit_inline
+def _label_pixel(grid: np.ndarray, parent: np.ndarray, p: int, w: int, labels: int) -> int:
+    """Give the core pixel at cell ``p`` of the padded ``grid`` (row length ``w``) its
+    provisional label from its scanned neighbours (the decision tree of Wu, Otoo & Suzuki
+    2009: a pixel whose upper neighbour is labelled takes its label without a union, since
+    its other scanned neighbours already touch that one), uniting the labels of its left
+    (or up-left) and up-right neighbours; returns the number of labels made so far."""
+    up = grid[p - w]
+    if up >= 0:
+        grid[p] = up
+        return labels
+    left = grid[p - 1]
+    if left < 0:
+        left = grid[p - w - 1]  # up-left; it touches left, so either one will do
+    right = grid[p - w + 1]  # up-right
+    if left >= 0 and right >= 0:
+        a = _root(parent, left)
+        b = _root(parent, right)
+        if a < b:
+            parent[b] = a
+        elif b < a:
+            parent[a] = b
+        grid[p] = left
+    elif left >= 0:
+        grid[p] = left
+    elif right >= 0:
+        grid[p] = right
+    else:
+        parent[labels] = labels
+        grid[p] = labels
+        labels += 1
+    return labels
+
+
+@jit_inline
+def _in_label(grid: np.ndarray, parent: np.ndarray, q: int, best: int) -> bool:
+    """True when cell ``q`` of the labelled ``grid`` is a pixel of component ``best``."""
+    label = grid[q]
+    return label >= 0 and parent[label] == best
+
+
+@jit_inline
+def _is_core(grid: np.ndarray, p: int, w: int, min_neighbours: int) -> bool:
+    """True when the kept pixel at cell ``p`` of the padded ``grid`` (row length ``w``) has
+    at least ``min_neighbours`` kept 8-neighbours (any cell that is not ``_EMPTY``)."""
+    if min_neighbours <= 0:
+        return True
+    count = (grid[p - w - 1] != _EMPTY) + (grid[p - w] != _EMPTY)
+    count += (grid[p - w + 1] != _EMPTY) + (grid[p - 1] != _EMPTY)
+    count += (grid[p + 1] != _EMPTY) + (grid[p + w - 1] != _EMPTY)
+    count += (grid[p + w] != _EMPTY) + (grid[p + w + 1] != _EMPTY)
+    return count >= min_neighbours
 
 
 @jit
-def largest_component(rows: np.ndarray, cols: np.ndarray, keep: np.ndarray) -> np.ndarray:
-    """(N,) mask of the kept points in the largest 8-connected component of their pixels.
+def _components(
+    rows: np.ndarray, cols: np.ndarray, keep: np.ndarray, min_neighbours: int, grow: bool
+) -> np.ndarray:
+    """(N,) mask: the largest 8-connected component of the kept pixels' core (the kept
+    pixels with at least ``min_neighbours`` kept 8-neighbours; all of them with 0), with
+    ``grow`` the kept pixels 8-adjacent to it added. The work of :func:`largest_component`
+    and :func:`core_component`.
 
-    One raster scan with provisional labels and union–find (the decision tree of Wu, Otoo
-    & Suzuki 2009: a pixel whose upper neighbour is set takes its label without a union,
-    since its other scanned neighbours already touch that one). When the kept pixels come
-    in raster order (an AoI cloud's do) the scan visits only them, looking their scanned
-    neighbours up in a grid of the bounding box; otherwise it scans the whole box. A
+    One grid of the kept pixels' bounding box, padded by a pixel on every side (no bounds
+    checks), holds everything: empty cells, kept pixels, core pixels and then their
+    labels. One raster scan of the core pixels labels them with union–find
+    (:func:`_label_pixel`). When the points come in strictly increasing raster order (an
+    AoI cloud's do) that scan runs over the points themselves and also tells each point's
+    core from its neighbour count (the whole grid is filled before it) and counts the
+    points of each label; otherwise the core is marked first and the grid scanned. A
     component's root is its first label, so of equal components the one starting first in
-    raster order wins (as with ``scipy.ndimage.label`` + ``argmax`` of the sizes, which the
-    tests compare against).
+    raster order wins (as with ``scipy.ndimage.label`` + ``argmax`` of the sizes). Sizes
+    count points (a pixel listed twice counts twice).
     """
     n = rows.shape[0]
     out = np.zeros(n, np.bool_)
@@ -85,70 +137,82 @@ def largest_component(rows: np.ndarray, cols: np.ndarray, keep: np.ndarray) -> n
             n_kept += 1
     if n_kept == 0:
         return out
-    h = r_hi - r_lo + 1
-    w = c_hi - c_lo + 1
-    grid = np.full(h * w, -1, np.int32)  # -1 empty, -2 kept and unlabelled, else a label
+    w = c_hi - c_lo + 3
+    grid = np.full((r_hi - r_lo + 3) * w, _EMPTY, np.int32)
+    pix = np.empty(n, np.int64)  # each kept point's grid cell
+    ordered = True  # strictly increasing cells: raster order, no pixel twice
+    last = -1
     for i in range(n):
         if keep[i]:
-            grid[(rows[i] - r_lo) * w + cols[i] - c_lo] = -2
-    # the kept pixels in raster order: as given (an AoI cloud's), else by a scan of the box
-    order_r = np.empty(n_kept, np.int64)
-    order_c = np.empty(n_kept, np.int64)
-    k = 0
-    if _raster_ordered(rows, cols, keep, w):
+            p = (rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1
+            pix[i] = p
+            grid[p] = _KEPT
+            ordered = ordered and p > last
+            last = p
+    parent = np.empty(n_kept, np.int32)
+    count = np.zeros(n_kept, np.int64)  # points per provisional label (ordered scan)
+    labels = 0
+    if ordered:
+        # a pixel's scanned neighbours are labelled (core) or _KEPT already, its later
+        # ones still _KEPT: its core test reads the same grid as before any labelling
         for i in range(n):
             if keep[i]:
-                order_r[k], order_c[k] = rows[i] - r_lo, cols[i] - c_lo
-                k += 1
+                p = pix[i]
+                if _is_core(grid, p, w, min_neighbours):
+                    labels = _label_pixel(grid, parent, p, w, labels)
+                    count[grid[p]] += 1
     else:
-        for r in range(h):
-            for c in range(w):
-                if grid[r * w + c] != -1:
-                    order_r[k], order_c[k] = r, c
-                    k += 1
-    parent = np.empty(n_kept, np.int32)
-    labels = 0
-    for k in range(n_kept):
-        r, c = order_r[k], order_c[k]
-        p = r * w + c
-        up = grid[p - w] if r > 0 else -1
-        if up >= 0:
-            grid[p] = up
-            continue
-        left = grid[p - 1] if c > 0 else -1
-        if left < 0 and r > 0 and c > 0:
-            left = grid[p - w - 1]  # up-left; it touches left, so either one will do
-        right = grid[p - w + 1] if r > 0 and c + 1 < w else -1  # up-right
-        if left >= 0 and right >= 0:
-            a = _root(parent, left)
-            b = _root(parent, right)
-            if a < b:
-                parent[b] = a
-            elif b < a:
-                parent[a] = b
-            grid[p] = left
-        elif left >= 0:
-            grid[p] = left
-        elif right >= 0:
-            grid[p] = right
-        else:
-            parent[labels] = labels
-            grid[p] = labels
-            labels += 1
+        for i in range(n):
+            if keep[i] and _is_core(grid, pix[i], w, min_neighbours):
+                grid[pix[i]] = _CORE  # not _EMPTY: the later core tests are unchanged
+        for p in range(w, grid.shape[0] - w):  # the unpadded rows, in raster order
+            if grid[p] == _CORE:
+                labels = _label_pixel(grid, parent, p, w, labels)
+        for i in range(n):
+            label = grid[pix[i]] if keep[i] else -1
+            if label >= 0:
+                count[label] += 1
+    if labels == 0:
+        return out
     for label in range(labels):  # parents precede children: one pass flattens
         parent[label] = parent[parent[label]]
     size = np.zeros(labels, np.int64)
-    for i in range(n):
-        if keep[i]:
-            size[parent[grid[(rows[i] - r_lo) * w + cols[i] - c_lo]]] += 1
+    for label in range(labels):
+        size[parent[label]] += count[label]
     best = 0
     for label in range(labels):
         if size[label] > size[best]:
             best = label
     for i in range(n):
-        if keep[i]:
-            out[i] = parent[grid[(rows[i] - r_lo) * w + cols[i] - c_lo]] == best
+        if not keep[i]:
+            continue
+        p = pix[i]
+        if _in_label(grid, parent, p, best):
+            out[i] = True
+        elif grow:
+            out[i] = (
+                _in_label(grid, parent, p - w - 1, best)
+                or _in_label(grid, parent, p - w, best)
+                or _in_label(grid, parent, p - w + 1, best)
+                or _in_label(grid, parent, p - 1, best)
+                or _in_label(grid, parent, p + 1, best)
+                or _in_label(grid, parent, p + w - 1, best)
+                or _in_label(grid, parent, p + w, best)
+                or _in_label(grid, parent, p + w + 1, best)
+            )
     return out
+
+
+@jit
+def largest_component(rows: np.ndarray, cols: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """(N,) mask of the kept points in the largest 8-connected component of their pixels.
+
+    One raster scan with provisional labels and union–find (:func:`_components`). A
+    component's root is its first label, so of equal components the one starting first in
+    raster order wins (as with ``scipy.ndimage.label`` + ``argmax`` of the sizes, which the
+    tests compare against).
+    """
+    return _components(rows, cols, keep, 0, False)
 
 
 @jit
@@ -164,52 +228,11 @@ def core_component(
     a band has no core (a pixel of a 2-wide band has at most 5 kept neighbours), so the
     board's core component stops there, and the one-pixel growth puts back the board's
     own edge pixels (5 kept neighbours on a straight edge) without crossing the bridge.
+    One pass of :func:`_components` does the counting, the labelling and the growth.
     """
     if min_neighbours <= 0:
-        return largest_component(rows, cols, keep)
-    n = rows.shape[0]
-    r_lo = c_lo = 1 << 62
-    r_hi = c_hi = -1
-    for i in range(n):
-        if keep[i]:
-            r_lo = min(r_lo, rows[i])
-            r_hi = max(r_hi, rows[i])
-            c_lo = min(c_lo, cols[i])
-            c_hi = max(c_hi, cols[i])
-    if r_hi < 0:
-        return np.zeros(n, np.bool_)
-    h = r_hi - r_lo + 3  # one pixel of padding on every side
-    w = c_hi - c_lo + 3
-    grid = np.zeros(h * w, np.int8)
-    for i in range(n):
-        if keep[i]:
-            grid[(rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1] = 1
-    core = np.zeros(n, np.bool_)
-    for i in range(n):
-        if keep[i]:
-            p = (rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1
-            count = grid[p - w - 1] + grid[p - w] + grid[p - w + 1] + grid[p - 1]
-            count += grid[p + 1] + grid[p + w - 1] + grid[p + w] + grid[p + w + 1]
-            core[i] = count >= min_neighbours
-    comp = largest_component(rows, cols, core)
-    for i in range(n):  # the component's pixels as 2 on the grid
-        if comp[i]:
-            grid[(rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1] = 2
-    out = comp.copy()
-    for i in range(n):
-        if keep[i] and not comp[i]:
-            p = (rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1
-            out[i] = (
-                grid[p - w - 1] == 2
-                or grid[p - w] == 2
-                or grid[p - w + 1] == 2
-                or grid[p - 1] == 2
-                or grid[p + 1] == 2
-                or grid[p + w - 1] == 2
-                or grid[p + w] == 2
-                or grid[p + w + 1] == 2
-            )
-    return out
+        return _components(rows, cols, keep, 0, False)
+    return _components(rows, cols, keep, min_neighbours, True)
 
 
 @jit
@@ -336,6 +359,15 @@ def linked_labels(
 
 
 @jit
+def _same_mask(a: np.ndarray, b: np.ndarray) -> bool:
+    """True when the (N,) masks ``a`` and ``b`` are equal."""
+    for i in range(a.shape[0]):
+        if a[i] != b[i]:
+            return False
+    return True
+
+
+@jit
 def grow_board(
     points: np.ndarray,
     rows: np.ndarray,
@@ -359,9 +391,12 @@ def grow_board(
     if n_board < max(min_points, 3):
         return board, n_board, np.zeros(3), 0.0, np.zeros((3, 2))
     normal, offset, in_plane = trimmed_fit(points, board, True, 1, 2.5)
+    source = inliers  # the mask whose component the board is
     for _ in range(rounds):
         again, n_again = plane_inliers(points, normal, offset, threshold)
         if n_again <= n_board:  # its largest component cannot be larger
+            break
+        if _same_mask(again, source):  # the same component again: it did not grow
             break
         grown = core_component(rows, cols, again, core)
         n_grown = 0
@@ -369,7 +404,7 @@ def grow_board(
             n_grown += grown[i]
         if n_grown <= n_board:
             break
-        board, n_board = grown, n_grown
+        board, n_board, source = grown, n_grown, again
         normal, offset, in_plane = trimmed_fit(points, board, True, 1, 2.5)
     return board, n_board, normal, offset, in_plane
 
