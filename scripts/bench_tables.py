@@ -255,11 +255,57 @@ def _self_filter(f: _Reader) -> list[str]:
     ]
 
 
+_BAGS = (
+    ("full_32fc1_mcap", "full frames, `32FC1`, MCAP (zstd chunks)"),
+    ("full_16uc1_sqlite", "full frames, `16UC1`, SQLite (zstd messages)"),
+    ("window_32fc1_mcap", "window-sensed frames, `32FC1`, MCAP"),
+    ("committed_test_bag", "the committed test bag (`tests/data/ros/`, 30 frames)"),
+)
+
+
+def _ros(f: _Reader) -> list[str]:
+    rows = [
+        [
+            label,
+            f(f"{k}_frames_per_s", 3),
+            f(f"{k}_read_median_ms", 3),
+            f(f"{k}_perceive_median_ms", 3),
+            f(f"{k}_frames"),
+            f(f"{k}_mb_per_frame", 3),
+            f(f"{k}_setup_s", 2),
+        ]
+        for k, label in _BAGS
+        if f.has(f"{k}_frames_per_s")
+    ]
+    for k in ("cores", "cpu"):
+        if f.has(k):
+            f(k)
+    return [
+        f"`jarvis-mj perceive` on ROS 2 bags of `nominal` episodes, one core "
+        f"({f('cores_used')} pinned), self-filter on, the median of {f('repeats')} passes "
+        "(goal: >= 100 frames a second, reading and perception together):",
+        "",
+        *_table(
+            [
+                "bag",
+                "frames/s",
+                "read median [ms]",
+                "self-filter + perception median [ms]",
+                "frames",
+                "MB a frame",
+                "setup [s]",
+            ],
+            rows,
+        ),
+    ]
+
+
 BENCHES: dict[str, Callable[[_Reader], list[str]]] = {
     "perception": _perception,
     "planner": _planner,
     "loop": _loop,
     "self_filter": _self_filter,
+    "ros": _ros,
 }
 """Bench name (``bench/NAME.py`` writes ``bench/results/NAME.json``) -> its table formatter."""
 

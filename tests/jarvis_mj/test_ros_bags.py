@@ -356,3 +356,29 @@ def test_the_bag_writer_refuses_an_existing_path(tmp_path: Path) -> None:
     with pytest.raises(BagError.__mro__[1], match="exists already"):
         BagWriter(target)
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def test_rerun_s_mcap_loader_reads_an_exported_episode(tmp_path: Path) -> None:
+    """Rerun's own MCAP loader (the ``rerun`` CLI of rerun-sdk) finds no issue in the bag and
+    decodes its depth images, camera info and transforms."""
+    import subprocess
+    import sys
+
+    rerun = Path(sys.executable).parent / "rerun"
+    check = subprocess.run(
+        [rerun, "mcap", "check", MCAP_32], capture_output=True, text=True, check=True
+    )
+    assert "/camera/depth/image_raw" in check.stdout and "Issues" in check.stdout
+    rows = [
+        line.split()
+        for line in check.stdout.splitlines()
+        if line.strip().startswith(("ok", "warn", "error"))
+    ]
+    assert rows and all(r[0] == "ok" for r in rows), check.stdout
+    rrd = tmp_path / "converted.rrd"
+    subprocess.run([rerun, "mcap", "convert", MCAP_32, "-o", rrd], capture_output=True, check=True)
+    printed = subprocess.run(
+        [rerun, "rrd", "print", rrd], capture_output=True, text=True, check=True
+    ).stdout
+    for archetype in ("DepthImage", "Pinhole", "Transform3D"):
+        assert archetype in printed, archetype
