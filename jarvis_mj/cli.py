@@ -199,7 +199,13 @@ def _episode(args: argparse.Namespace) -> int:
         from jarvis_mj.ros.export import Observers
 
         observer = observers[0] if len(observers) == 1 else Observers(*observers)
-    result = episode.run(observer)
+    try:
+        result = episode.run(observer)
+    except BaseException:
+        for o in observers:  # a crashed or interrupted episode's bag is finished up to there
+            if hasattr(o, "close"):
+                o.close()
+        raise
     record = result.to_dict()
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
