@@ -167,13 +167,18 @@ def grasp_point(
         if dist[i] < dist[i0]:
             i0 = i
     cut = dist[i0] + band_m
-    mean = np.zeros(3)
+    # the band's mean, summed coordinate by coordinate (the same sums as adding the
+    # points as 3-vectors, without an array operation per point)
+    mx = my = mz = 0.0
     count = 0
     for i in range(n):
         if dist[i] <= cut:
-            mean += pts[i]
+            mx += pts[i, 0]
+            my += pts[i, 1]
+            mz += pts[i, 2]
             count += 1
-    mean /= count
+    mean = np.empty(3)
+    mean[0], mean[1], mean[2] = mx / count, my / count, mz / count
     p0 = pts[i0].copy()
     outward = query - p0
     norm = math.sqrt(outward[0] ** 2 + outward[1] ** 2 + outward[2] ** 2)

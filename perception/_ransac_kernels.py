@@ -3,8 +3,11 @@
 * :func:`score_hypotheses`, :func:`plane_inliers`, :func:`required_iterations`,
   :func:`ransac_fit` – triplet planes, their scoring on a strided subset, the adaptive
   stop, the inliers and the least-squares refit (replaces the (batch, S) scoring product);
+  (a hypothesis stops being scored once it cannot beat the best so far, :func:`_score_range`);
 * :func:`moments`, :func:`eigh3`, :func:`principal` – centroid, centred scatter and its
-  closed-form 3×3 eigenvectors (LAPACK fallback);
+  closed-form 3×3 eigenvectors (LAPACK fallback); :func:`_principal_of` the same of an
+  index list;
+* :func:`median_inplace` – numba's ``np.median`` quickselect, in place on a scratch buffer;
 * :func:`trimmed_fit` – the MAD-trimmed least-squares refit.
 
 No input checks: the public functions of :mod:`perception.ransac` check, then call these.
@@ -20,32 +23,51 @@ import numpy as np
 
 from perception._jit import jit
 
+_SCORE_BLOCK = 128  # points scored between checks that a hypothesis can still win
+
 
 @jit
-def score_hypotheses(
-    points: np.ndarray, idx: np.ndarray, stride: int, threshold: float
-) -> tuple[int, np.ndarray, float]:
-    """Best of the triplet hypotheses ``idx`` (3, m) over ``points`` (N, 3).
-
-    Each triplet's plane (normalised cross product; degenerate ones, norm <= 1e-12, are
-    skipped) is scored by its inlier count ``|n·p + d| < threshold`` over every
-    ``stride``-th point. Returns (best count, normal (3,), offset); count -1 when every
-    triplet was degenerate. Ties keep the first.
-    """
-    n_pts = points.shape[0]
-    # the scored points as three contiguous coordinate arrays: the count below is then a
-    # branch-free loop LLVM vectorises (same arithmetic per point, so the same counts)
-    n_score = -(-n_pts // stride)
+def _scored_coords(points: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every ``stride``-th point's x, y and z as three contiguous arrays: the scoring loop
+    over them is branch-free and LLVM vectorises it (the same arithmetic per point, so
+    the same counts)."""
+    n_score = -(-points.shape[0] // stride)
     xs = np.empty(n_score)
     ys = np.empty(n_score)
     zs = np.empty(n_score)
     for k in range(n_score):
         i = k * stride
         xs[k], ys[k], zs[k] = points[i, 0], points[i, 1], points[i, 2]
-    best = -1
+    return xs, ys, zs
+
+
+@jit
+def _score_range(
+    points: np.ndarray,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    zs: np.ndarray,
+    idx: np.ndarray,
+    start: int,
+    stop: int,
+    threshold: float,
+    bar: int,
+) -> tuple[int, np.ndarray, float]:
+    """The best of the triplet hypotheses ``idx[:, start:stop]`` that score more than
+    ``bar`` inliers ``|n·p + d| < threshold`` among the scored points ``xs``, ``ys``,
+    ``zs`` (:func:`_scored_coords`). Returns (its count, normal (3,), offset), or (``bar``,
+    zeros, 0) when none does. Ties keep the first; degenerate triplets (normalised cross
+    product norm <= 1e-12) are skipped.
+
+    A hypothesis stops being scored once it cannot score more than the best so far (its
+    count plus the points left to score is at most that): it could not be chosen, and
+    the chosen one's count is the full count, so the result is the full scoring's.
+    """
+    n_score = xs.shape[0]
+    best = bar
     best_n = np.zeros(3)
     best_d = 0.0
-    for j in range(idx.shape[1]):
+    for j in range(start, stop):
         a, b, c = idx[0, j], idx[1, j], idx[2, j]
         ux = points[b, 0] - points[a, 0]
         uy = points[b, 1] - points[a, 1]
@@ -64,13 +86,40 @@ def score_hypotheses(
         nz /= norm
         d = -(nx * points[a, 0] + ny * points[a, 1] + nz * points[a, 2])
         count = 0
-        for k in range(n_score):
-            count += abs(nx * xs[k] + ny * ys[k] + nz * zs[k] + d) < threshold
+        for k in range(0, n_score, _SCORE_BLOCK):
+            # a block as slices: LLVM vectorises the count over them (over a range of
+            # indices it does not)
+            xb, yb, zb = (
+                xs[k : k + _SCORE_BLOCK],
+                ys[k : k + _SCORE_BLOCK],
+                zs[k : k + _SCORE_BLOCK],
+            )
+            c = 0
+            for t in range(xb.shape[0]):
+                c += abs(nx * xb[t] + ny * yb[t] + nz * zb[t] + d) < threshold
+            count += c
+            if count + (n_score - k - xb.shape[0]) <= best:  # it cannot win any more
+                break
         if count > best:
             best = count
             best_n[0], best_n[1], best_n[2] = nx, ny, nz
             best_d = d
     return best, best_n, best_d
+
+
+@jit
+def score_hypotheses(
+    points: np.ndarray, idx: np.ndarray, stride: int, threshold: float
+) -> tuple[int, np.ndarray, float]:
+    """Best of the triplet hypotheses ``idx`` (3, m) over ``points`` (N, 3).
+
+    Each triplet's plane (normalised cross product; degenerate ones, norm <= 1e-12, are
+    skipped) is scored by its inlier count ``|n·p + d| < threshold`` over every
+    ``stride``-th point. Returns (best count, normal (3,), offset); count -1 when every
+    triplet was degenerate. Ties keep the first.
+    """
+    xs, ys, zs = _scored_coords(points, stride)
+    return _score_range(points, xs, ys, zs, idx, 0, idx.shape[1], threshold, -1)
 
 
 @jit
@@ -397,7 +446,8 @@ def ransac_fit(
     ``batch`` of hypotheses, then the least-squares refit on the best one's inliers (kept
     when it has at least as many). Returns (found, normal, offset, inliers (N,), count);
     found is False when every triplet was degenerate."""
-    n_score = -(-points.shape[0] // stride)
+    xs, ys, zs = _scored_coords(points, stride)  # once for every batch
+    n_score = xs.shape[0]
     total = triplets.shape[1]
     best = -1
     normal = np.zeros(3)
@@ -405,22 +455,34 @@ def ransac_fit(
     scored = 0
     while scored < total:
         m = min(batch, total - scored)
-        count, nrm, off = score_hypotheses(
-            points, triplets[:, scored : scored + m], stride, threshold
+        # only a hypothesis beating the best so far can change the result
+        count, nrm, off = _score_range(
+            points, xs, ys, zs, triplets, scored, scored + m, threshold, best
         )
         scored += m
         if count > best:
             best, normal, offset = count, nrm, off
         if best >= 0 and scored >= required_iterations(best / n_score, confidence):
             break
+    n = points.shape[0]
     if best < 0:
-        return False, normal, offset, np.zeros(points.shape[0], np.bool_), 0
-    inliers, n_in = plane_inliers(points, normal, offset, threshold)
+        return False, normal, offset, np.zeros(n, np.bool_), 0
+    # the best plane's inliers as an index list (the refit reads only them); as a mask
+    # only when they are the answer
+    idx = np.empty(n, np.int64)
+    n_in = 0
+    for i in range(n):
+        dist = normal[0] * points[i, 0] + normal[1] * points[i, 1] + normal[2] * points[i, 2]
+        idx[n_in] = i
+        n_in += abs(dist + offset) < threshold
     if n_in >= 3:
-        centroid, vecs = principal(points, inliers, True)
+        centroid, vecs = _principal_of(points, idx, n_in)
         refit_n = vecs[:, 0].copy()
         refit_d = -(refit_n[0] * centroid[0] + refit_n[1] * centroid[1] + refit_n[2] * centroid[2])
         refit, n_refit = plane_inliers(points, refit_n, refit_d, threshold)
         if n_refit >= n_in:
             return True, refit_n, refit_d, refit, n_refit
+    inliers = np.zeros(n, np.bool_)
+    for k in range(n_in):
+        inliers[idx[k]] = True
     return True, normal, offset, inliers, n_in

@@ -254,11 +254,59 @@ def thin_pixels(
     A board seen within a few degrees of edge-on is such a sliver: across it lie the
     background, far behind, or no return; a surface seen from the front continues across
     every direction for many pixels.
+
+    Only the pixels within ``max_run`` of a measured point are read, so only those get a
+    distance and a cell of the grid (an int32 index into the distances, -1 where there is
+    no point).
     """
     n = points.shape[0]
     out = np.zeros(n, np.bool_)
-    if n == 0:
+    # the runs from the measured points read at most max_run pixels away: the grid covers
+    # their bounding box grown by that, and holds the points there as indices into dist
+    r_lo = c_lo = 1 << 62
+    r_hi = c_hi = -1
+    for i in range(n):
+        if only[i]:
+            r_lo = min(r_lo, rows[i])
+            r_hi = max(r_hi, rows[i])
+            c_lo = min(c_lo, cols[i])
+            c_hi = max(c_hi, cols[i])
+    if r_hi < 0:
         return out
+    r_lo, r_hi, c_lo, c_hi = r_lo - max_run, r_hi + max_run, c_lo - max_run, c_hi + max_run
+    pad = max_run + 1
+    w = c_hi - c_lo + 1 + 2 * pad
+    grid = np.full((r_hi - r_lo + 1 + 2 * pad) * w, -1, np.int32)
+    dist = np.empty(n)
+    for i in range(n):
+        if r_lo <= rows[i] <= r_hi and c_lo <= cols[i] <= c_hi:
+            dx, dy = points[i, 0] - origin[0], points[i, 1] - origin[1]
+            dz = points[i, 2] - origin[2]
+            dist[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+            grid[(rows[i] - r_lo + pad) * w + cols[i] - c_lo + pad] = i
+    for i in range(n):
+        if not only[i]:
+            continue
+        p = (rows[i] - r_lo + pad) * w + cols[i] - c_lo + pad
+        for step in (1, w, w + 1, w - 1):  # right, down, down-right, down-left
+            run = 1
+            for sign in (1, -1):
+                prev = dist[i]
+                q = p
+                while run <= max_run:  # a run longer than max_run need not be counted
+                    q += sign * step
+                    j = grid[q]
+                    if j < 0:  # no point: the run ends
+                        break
+                    v = dist[j]
+                    if not abs(v - prev) < jump:
+                        break
+                    prev = v
+                    run += 1
+            if run <= max_run:
+                out[i] = True
+                break
+    return out
     r_lo = c_lo = 1 << 62
     r_hi = c_hi = -1
     for i in range(n):
@@ -324,7 +372,7 @@ def linked_labels(
         return labels, 0
     h = r_hi - r_lo + 1 + link  # padding below and on both sides: no bounds checks
     w = c_hi - c_lo + 1 + 2 * link
-    grid = np.full(h * w, -1, np.int64)
+    grid = np.full(h * w, -1, np.int32)  # the kept point at each pixel, -1 none
     for i in range(n):
         if keep[i]:
             grid[(rows[i] - r_lo) * w + cols[i] - c_lo + link] = i
@@ -522,9 +570,10 @@ def _board_features(
     # spread of the points near the face along the face-plane intersection line
     tang = np.empty((3, 3))
     for j in range(3):
-        e = np.zeros(3)
-        e[j] = 1.0
-        t0, t1, t2 = ny * e[2] - nz * e[1], nz * e[0] - nx * e[2], nx * e[1] - ny * e[0]
+        e0 = 1.0 if j == 0 else 0.0  # the face's axis, e_j
+        e1 = 1.0 if j == 1 else 0.0
+        e2 = 1.0 if j == 2 else 0.0
+        t0, t1, t2 = ny * e2 - nz * e1, nz * e0 - nx * e2, nx * e1 - ny * e0
         tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
         if tn < 1e-6:  # the plane is parallel to the face: any in-plane direction
             t0, t1, t2, tn = in_plane[0, 0], in_plane[1, 0], in_plane[2, 0], 1.0
@@ -667,6 +716,8 @@ def _edge_on_candidate(
     if np.count_nonzero(eligible) < min_points:  # most frames: the rounds took the board
         return best, 0, normal_b, offset_b, axes_b
     thin = thin_pixels(points, rows, cols, origin, jump, max_run, eligible)
+    if np.count_nonzero(thin) < min_points:  # no component of them can be large enough
+        return best, 0, normal_b, offset_b, axes_b
     labels, k = linked_labels(rows, cols, thin, link)
     size = np.zeros(k, np.int64)
     for i in range(n):
