@@ -616,6 +616,53 @@ def _board_features(
     return hand_dist, reach, extent, faces, spans, 0.0
 
 
+@jit_inline
+def _count_hidden(
+    points: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    label: np.ndarray,
+    board: np.ndarray,
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    origin: np.ndarray,
+    behind_depth: float,
+    hidden: np.ndarray,
+    r_lo: int,
+    r_hi: int,
+    c_lo: int,
+    c_hi: int,
+) -> None:
+    """The counting of :func:`_mark_behind`: ``hidden[a, b]``, the points of board candidate
+    a that a 4-neighbour pixel of board candidate b hides (the ``board`` (N,) points, whose
+    pixels lie in rows ``r_lo``–``r_hi`` and columns ``c_lo``–``c_hi``)."""
+    n = points.shape[0]
+    h = r_hi - r_lo + 3
+    w = c_hi - c_lo + 3
+    grid = np.full(h * w, -1, np.int32)  # the board candidate's point at each pixel
+    dist = np.empty(n)
+    for i in range(n):
+        if board[i]:
+            grid[(rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1] = i
+            dx, dy = points[i, 0] - origin[0], points[i, 1] - origin[1]
+            dz = points[i, 2] - origin[2]
+            dist[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    for i in range(n):
+        if not board[i]:
+            continue
+        a = label[i]
+        p = (rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1
+        for q in (p - w, p - 1, p + 1, p + w):
+            j = grid[q]
+            if j < 0 or label[j] == a or dist[j] >= dist[i]:
+                continue
+            nrm = normals[a]
+            gap = nrm[0] * points[j, 0] + nrm[1] * points[j, 1] + nrm[2] * points[j, 2]
+            if abs(gap + offsets[a]) >= behind_depth:
+                hidden[a, label[j]] += 1
+                break
+
+
 @jit
 def _mark_behind(
     points: np.ndarray,
@@ -637,37 +684,36 @@ def _mark_behind(
     resting on the board seen at a slant does not count); ``behind_pixels`` such points
     make A a surface behind B. Column 7 of ``info`` gets A's largest hidden count."""
     n = points.shape[0]
+    # only board candidates' points are looked at and looked up: the grid covers their
+    # bounding box (padded by a pixel) and only they get a distance
+    board = np.zeros(n, np.bool_)
     r_lo = c_lo = 1 << 62
     r_hi = c_hi = -1
     for i in range(n):
-        r_lo = min(r_lo, rows[i])
-        r_hi = max(r_hi, rows[i])
-        c_lo = min(c_lo, cols[i])
-        c_hi = max(c_hi, cols[i])
-    h = r_hi - r_lo + 3
-    w = c_hi - c_lo + 3
-    grid = np.full(h * w, -1, np.int64)
-    dist = np.empty(n)
-    for i in range(n):
         if label[i] >= 0 and info[label[i], 0] == VERDICT_BOARD:
-            grid[(rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1] = i
-        dx, dy, dz = points[i, 0] - origin[0], points[i, 1] - origin[1], points[i, 2] - origin[2]
-        dist[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+            board[i] = True
+            r_lo = min(r_lo, rows[i])
+            r_hi = max(r_hi, rows[i])
+            c_lo = min(c_lo, cols[i])
+            c_hi = max(c_hi, cols[i])
     hidden = np.zeros((made, made), np.int64)
-    for i in range(n):
-        a = label[i]
-        if a < 0 or info[a, 0] != VERDICT_BOARD:
-            continue
-        p = (rows[i] - r_lo + 1) * w + cols[i] - c_lo + 1
-        for q in (p - w, p - 1, p + 1, p + w):
-            j = grid[q]
-            if j < 0 or label[j] == a or dist[j] >= dist[i]:
-                continue
-            nrm = normals[a]
-            gap = nrm[0] * points[j, 0] + nrm[1] * points[j, 1] + nrm[2] * points[j, 2]
-            if abs(gap + offsets[a]) >= behind_depth:
-                hidden[a, label[j]] += 1
-                break
+    if r_hi >= 0:
+        _count_hidden(
+            points,
+            rows,
+            cols,
+            label,
+            board,
+            normals,
+            offsets,
+            origin,
+            behind_depth,
+            hidden,
+            r_lo,
+            r_hi,
+            c_lo,
+            c_hi,
+        )
     for a in range(made):
         worst = 0
         for b in range(made):
