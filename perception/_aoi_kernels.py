@@ -41,6 +41,10 @@ def crop_window(
     window that moves by a pixel samples the same pixels. Returns (points (M, 3), rows (M,),
     cols (M,)) in row-major order, rows/cols the sample-grid indices within the window (the
     window's first sampled row and column are 0; with ``stride`` 1, the window's pixels).
+
+    Each row's sampled columns in the depth range are listed first by a branch-free pass
+    (most of a window is background outside it), then deprojected; each column's ray
+    direction is computed once.
     """
     h, w = sub.shape
     dr = (-r0) % stride  # window offset of the first sampled row / column
@@ -59,16 +63,27 @@ def crop_window(
     r20, r21, r22, t2 = wfc[2, 0], wfc[2, 1], wfc[2, 2], wfc[2, 3]
     lo0, lo1, lo2 = lo[0], lo[1], lo[2]
     hi0, hi1, hi2 = hi[0], hi[1], hi[2]
+    xs = np.empty(w)  # each column's (c + c0 - cx) / fx, the x of its ray at z = 1
+    for c in range(w):
+        xs[c] = (c + c0 - cx) * inv_fx
+    cand = np.empty(w, np.int64)
     m = 0
     for r in range(dr, h, stride):
         yv = (r + r0 - cy) * inv_fy
+        row = sub[r]
+        # the row's sampled columns in the depth range, listed without a branch; NaN fails
+        # both tests, inf the upper, 0 the lower
+        k = 0
         for c in range(dc, w, stride):
-            z = np.float64(sub[r, c])
-            if not (z >= z_lo and z <= z_hi):  # NaN fails both, inf the upper, 0 the lower
-                continue
+            z = row[c]
+            cand[k] = c
+            k += (z >= z_lo) & (z <= z_hi)
+        for t in range(k):
+            c = cand[t]
+            z = np.float64(row[c])
             if use_mask and mask[r, c]:
                 continue
-            xc = (c + c0 - cx) * inv_fx * z
+            xc = xs[c] * z
             yc = yv * z
             px = r00 * xc + r01 * yc + r02 * z + t0
             if px < lo0 or px > hi0:

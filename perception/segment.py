@@ -196,7 +196,8 @@ def segment_board(
     # 31-bit integers, the top bits of the generator's raw 64-bit words (4 µs a frame;
     # ``rng.integers`` took 28).
     raw = rng.bit_generator.random_raw(rounds * 3 * config.ransac.max_iterations)
-    draws = (raw >> np.uint64(33)).view(np.int64).reshape(rounds, 3, config.ransac.max_iterations)
+    np.right_shift(raw, np.uint64(33), out=raw)  # in place: no second array
+    draws = raw.view(np.int64).reshape(rounds, 3, config.ransac.max_iterations)
     if box is not None and elbow is not None and hand is not None and camera_origin is not None:
         lo, hi = box.center - box.half_size, box.center + box.half_size
         forearm = np.asarray(hand, np.float64) - np.asarray(elbow, np.float64)
