@@ -124,6 +124,11 @@ def _parser() -> argparse.ArgumentParser:
         help="save a ROS 2 .mcap of each failed episode",
     )
     ev.add_argument("--no-progress", action="store_true")
+    ev.add_argument(
+        "--by",
+        choices=["camera_model", "handedness", "variant", "sensing"],
+        help="split each scenario's row by this record field",
+    )
     _executor_flags(ev)
     _sensing_flag(ev)
     _variant_flag(ev)
@@ -355,7 +360,7 @@ def _eval_batch(args: argparse.Namespace, argv: list[str]) -> int:
     except (KeyboardInterrupt, Terminated) as exc:
         return _stopped(args, argv, exc)
     summaries = summarize(records)
-    print(format_table(summaries))
+    print(format_table(summarize(records, args.by) if args.by else summaries))
     print(f"records: {args.json}")
     if baseline is not None or args.report is not None:
         from jarvis_mj.batch import report

@@ -18,6 +18,7 @@ from perception.config import (
     HandConfig,
     PerceptionConfig,
     RansacConfig,
+    SensorConfig,
 )
 from perception.errors import PerceptionError
 from perception.filters import PlaneFilter
@@ -83,6 +84,7 @@ __all__ = [
     "PlaneFit",
     "RansacConfig",
     "Segmenter",
+    "SensorConfig",
     "Skeleton",
     "SkeletonFilter",
     "Sphere",

@@ -10,7 +10,9 @@ keyword-only dataclass of its own:
 * :class:`RansacConfig` (``ransac``) – the plane fit (§4.2);
 * :class:`BoardConfig` (``board``) – which plane is the board (issue 18) and its size tests;
 * :class:`GraspConfig` (``grasp``) – the grasp frame (§4.3);
-* :class:`FiltersConfig` (``filters``) – the skeleton and plane filters (§5).
+* :class:`FiltersConfig` (``filters``) – the skeleton and plane filters (§5);
+* :class:`SensorConfig` (``sensor``) – the depth camera's noise, and how the slab and the
+  point counts follow the calibration (issue 30).
 
 Vary a config with ``replace``, a section with its own::
 
@@ -46,6 +48,7 @@ __all__ = [
     "HandConfig",
     "PerceptionConfig",
     "RansacConfig",
+    "SensorConfig",
 ]
 
 GRASP_RULES = ("far_edge", "nearest_point")
@@ -362,6 +365,58 @@ class GraspConfig(_Section):
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
+class SensorConfig(_Section):
+    """What the robot knows of its depth camera beyond the intrinsics (issue 30): the axial
+    noise its datasheet gives, ``σ(z) = sigma_const_m + sigma_linear_m·z +
+    sigma_quadratic_m·z²`` [m] (structured light and stereo: the z² term; time of flight: the
+    constant and linear terms), and how the thresholds follow the calibration.
+
+    Each frame (:meth:`perception.Perceiver.update`), with z the AoI's optical depth:
+
+    * the RANSAC slab half-width is ``max(ransac.threshold_m, threshold_sigmas·σ(z))``: the
+      fixed 5 mm was set on the Kinect-like camera at 1.2-1.5 m (1.5-2.3 σ there); at 2.2 m
+      that camera's noise is 7 mm and a 5 mm slab breaks the board into pieces;
+    * the point counts (``board.min_target_points``, ``ransac.min_inliers``) are board areas at
+      the sampling they were set for: when the AoI's samples lie farther apart than
+      ``coarsest_spacings`` × ``aoi.sample_spacing_m`` (a low-resolution or distant camera:
+      8.4 mm at 2.2 m from a 320 × 240 Kinect), each count is scaled by the ratio of the
+      point densities, down to ``min_points``.
+
+    All zeros (the default of a bare ``PerceptionConfig``): the slab stays ``threshold_m``.
+    Episodes fill the noise in from their camera model (``jarvis_mj.sim.cameras``).
+    ``calibrated`` False: neither applies (the paper's fixed threshold and counts).
+    """
+
+    calibrated: bool = True
+    sigma_const_m: float = 0.0
+    sigma_linear_m: float = 0.0
+    sigma_quadratic_m: float = 0.0
+    threshold_sigmas: float = 1.5
+    coarsest_spacings: float = 1.5
+    min_points: int = 12
+
+    _RANGES: ClassVar[Mapping[str, Range]] = {
+        "sigma_const_m": _NON_NEGATIVE,
+        "sigma_linear_m": Range(-0.05, 0.05),
+        "sigma_quadratic_m": _NON_NEGATIVE,
+        "threshold_sigmas": _NON_NEGATIVE,
+        "coarsest_spacings": Range(1.0),
+        "min_points": Range(3, integer=True),
+    }
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self._RANGES, PerceptionError)
+        _check_bools(self, ("calibrated",))
+
+    def sigma_m(self, z_m: float) -> float:
+        """The axial noise at optical depth ``z_m`` [m]."""
+        z = float(z_m)
+        return max(
+            self.sigma_const_m + self.sigma_linear_m * z + self.sigma_quadratic_m * z * z, 0.0
+        )
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class FiltersConfig(_Section):
     """The skeleton and plane filters across frames (paper §5: a Kalman filter on the points,
     a filter on the plane coefficients; :class:`perception.skeleton.SkeletonFilter`,
@@ -436,6 +491,7 @@ class PerceptionConfig(_Section):
     board: BoardConfig = dataclasses.field(default_factory=BoardConfig)
     grasp: GraspConfig = dataclasses.field(default_factory=GraspConfig)
     filters: FiltersConfig = dataclasses.field(default_factory=FiltersConfig)
+    sensor: SensorConfig = dataclasses.field(default_factory=SensorConfig)
 
     MOVED_FIELDS: ClassVar[Mapping[str, str]] = types.MappingProxyType(
         {

@@ -117,6 +117,9 @@ class Perceiver:
             reset_angle_deg=config.filters.plane_reset_angle_deg,
             reset_offset_m=config.filters.plane_reset_offset_m,
         )
+        self._frame_config = config  # the config of the frame being perceived (_calibrated)
+        self._frame_sigma = 0.0  # and the depth noise at its AoI [m]
+        self._calibrated_configs: dict[tuple[float, int, int], PerceptionConfig] = {}
         # the last board taken: (normal (3,), reach beyond the hand [m], stamp [s])
         self._last_board: tuple[np.ndarray, float, float] | None = None
 
@@ -267,6 +270,8 @@ class Perceiver:
         if cloud.points.shape[0] < 3:
             return clock.result(Status.EMPTY_AOI, found)
 
+        self._frame_config = self._calibrated(frame, box, cloud.stride)
+        found["depth_sigma_m"] = self._frame_sigma
         seg = self._segment_stage(frame, cloud, box, skel, clock)
         stage = "segment" if self.segmenter is None else "custom_segment"
         board = None if seg is None else self._board_of(cloud, seg)
@@ -349,7 +354,7 @@ class Perceiver:
         if self.segmenter is None:
             return segment_board(
                 cloud,
-                self.config,
+                self._frame_config,
                 self.rng,
                 clock.lap,
                 box=box,
@@ -357,7 +362,48 @@ class Perceiver:
                 hand=skel.hand,
                 camera_origin=frame.world_from_camera[:3, 3].copy(),
             )
-        return self.segmenter(cloud, self.config, self.rng)
+        return self.segmenter(cloud, self._frame_config, self.rng)
+
+    def _calibrated(self, frame: DepthFrame, box: Box, stride: int) -> PerceptionConfig:
+        """The config this frame's segmentation uses (``config.sensor``): the RANSAC slab no
+        thinner than ``sensor.threshold_sigmas`` noise deviations at the AoI's optical depth,
+        and the point counts scaled by the density of a sampling coarser than
+        ``sensor.coarsest_spacings`` design spacings. ``config`` itself when neither applies
+        (the Kinect-like camera up to about 1.5 m)."""
+        cfg = self.config
+        sensor = cfg.sensor
+        t = frame.world_from_camera
+        z = float((box.center - t[:3, 3]) @ t[:3, 2])  # the AoI centre's optical depth
+        self._frame_sigma = 0.0
+        if not (sensor.calibrated and z > 0.0):
+            return cfg
+        self._frame_sigma = sensor.sigma_m(z)
+        threshold = max(cfg.ransac.threshold_m, sensor.threshold_sigmas * sensor.sigma_m(z))
+        k = frame.intrinsics
+        spacing = stride * z / math.sqrt(k.fx * k.fy)  # [m] between the AoI's samples
+        coarsest = sensor.coarsest_spacings * cfg.aoi.sample_spacing_m
+        scale = 1.0 if spacing <= coarsest or coarsest <= 0.0 else (coarsest / spacing) ** 2
+
+        def scaled(count: int) -> int:
+            return (
+                count
+                if scale >= 1.0
+                else min(count, max(sensor.min_points, math.ceil(count * scale)))
+            )
+
+        key = (threshold, scaled(cfg.board.min_target_points), scaled(cfg.ransac.min_inliers))
+        if key == (cfg.ransac.threshold_m, cfg.board.min_target_points, cfg.ransac.min_inliers):
+            return cfg
+        found = self._calibrated_configs.get(key)
+        if found is None:
+            if len(self._calibrated_configs) > 256:
+                self._calibrated_configs.clear()
+            found = cfg.replace(
+                ransac=cfg.ransac.replace(threshold_m=key[0], min_inliers=key[2]),
+                board=cfg.board.replace(min_target_points=key[1]),
+            )
+            self._calibrated_configs[key] = found
+        return found
 
     def _board_of(self, cloud: AoiCloud, seg: np.ndarray | BoardSegment) -> _Board | None:
         """Stage 5b: the board's points, centroid, extent and plane from the segmenter's
@@ -373,7 +419,7 @@ class Perceiver:
                 f"segmenter must return a ({cloud.points.shape[0]},) bool mask over the AoI "
                 f"points, a BoardSegment or None; got {mask.dtype} {mask.shape}"
             )
-        min_inliers = self.config.ransac.min_inliers
+        min_inliers = self._frame_config.ransac.min_inliers
         if self.segmenter is None and isinstance(seg, BoardSegment):
             # segment_board's own arrays: one compiled pass, no checks needed
             normal, offset, in_plane = seg.normal, seg.offset, seg.in_plane
@@ -399,7 +445,7 @@ class Perceiver:
         surface than the board taken a moment ago (:meth:`_board_lost`); ``TARGET_TOO_SMALL``
         below ``board.min_target_points`` (``ransac.min_inliers`` seen edge-on) or
         ``board.min_target_extent_m``; None: a board."""
-        cfg = self.config
+        cfg = self._frame_config
         if isinstance(seg, BoardSegment) and seg.status is Status.NOT_A_BOARD:
             return Status.NOT_A_BOARD
         if isinstance(seg, BoardSegment) and self._board_lost(seg, stamp_s):

@@ -327,6 +327,9 @@ class PerceptionResult:
         skeleton_rejected: this frame's raw skeleton was not accepted (outlier jump or
             dropout); ``skeleton`` then holds the held-over one, or None once expired.
         timings_ms: per-stage wall time [ms] plus ``"total"``.
+        depth_sigma_m: the depth noise perception took the camera to have at the AoI's depth
+            (``config.sensor``) [m]; 0 when not known. What is off the board's plane by less
+            than a few of it may be the board's own noise.
     """
 
     status: Status
@@ -340,6 +343,7 @@ class PerceptionResult:
     skeleton: Skeleton | None = None
     skeleton_rejected: bool = False
     timings_ms: dict[str, float] = field(default_factory=dict)
+    depth_sigma_m: float = 0.0
 
     @property
     def ok(self) -> bool:

@@ -398,11 +398,22 @@ def _mean(xs: list[float]) -> float | None:
     return sum(xs) / len(xs) if xs else None
 
 
-def summarize(records: list[dict[str, Any]]) -> list[ScenarioSummary]:
-    """One summary per scenario (by the name it was run as), in first-seen order."""
+GROUP_FIELDS = ("camera_model", "handedness", "variant", "sensing")
+"""Record fields an eval table can be split by (``eval --by``)."""
+
+
+def summarize(records: list[dict[str, Any]], group_by: str | None = None) -> list[ScenarioSummary]:
+    """One summary per scenario (by the name it was run as), in first-seen order; with
+    ``group_by`` (one of :data:`GROUP_FIELDS`) one per scenario and value of that field,
+    named ``scenario [value]``."""
+    if group_by is not None and group_by not in GROUP_FIELDS:
+        raise ConfigError(f"--by must be one of {list(GROUP_FIELDS)}; got {group_by!r}")
     by: dict[str, list[dict[str, Any]]] = {}
     for r in records:
-        by.setdefault(r.get("_job", r["scenario"]), []).append(r)
+        name = r.get("_job", r["scenario"])
+        if group_by is not None:
+            name = f"{name} [{r.get(group_by, '-')}]"
+        by.setdefault(name, []).append(r)
     out = []
     for name, rs in by.items():
         k = sum(1 for r in rs if r.get("success"))

@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
+import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -166,6 +167,21 @@ class Scenario:
         )
 
 
+def sensor_knowledge(model: str) -> dict[str, float]:
+    """``[perception.sensor]``'s noise fields for a camera model (:mod:`jarvis_mj.sim.cameras`):
+    its datasheet noise, the depth step's own spread (``step / sqrt(12)``) folded into the z²
+    term."""
+    from jarvis_mj.sim.cameras import camera_model
+
+    n = camera_model(model).noise
+    quadratic = math.hypot(n.sigma_at_1m_m, n.quantization_at_1m_m / math.sqrt(12.0))
+    return {
+        "sigma_const_m": n.sigma_const_m,
+        "sigma_linear_m": n.sigma_linear_m,
+        "sigma_quadratic_m": quadratic,
+    }
+
+
 def realisation_problem(spec: EpisodeSpec) -> str | None:
     """Why the sampled person cannot do what ``spec`` asks (None when they can): the offer out
     of reach, an impossible reach speed, the arm or the board inside the bench
@@ -196,7 +212,11 @@ def _set_path(table: dict[str, Any], path: str, value: Any) -> None:
         node = node.setdefault(p, {})
         if not isinstance(node, dict):
             raise ConfigError(f"randomize.{path}: {p} is not a table")
-    node[parts[-1]] = value
+    last = parts[-1]
+    if isinstance(value, dict) and isinstance(node.get(last), dict):
+        node[last] = {**node[last], **value}  # a drawn table sets its fields, keeps the rest
+    else:
+        node[last] = value
 
 
 def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSpec:
@@ -225,6 +245,18 @@ def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSp
             f"{where}: unknown section scene.{unknown[0]}; accepted: "
             f"{', '.join(sorted(_SCENE_SECTIONS))}, timestep_s"
         )
+    # A camera model fills in the camera's resolution and focal length and the depth noise;
+    # the scenario's own fields override them.
+    camera_table = scene_table.get("camera", {})
+    preset = None
+    if isinstance(camera_table, dict) and "model" in camera_table:
+        from jarvis_mj.sim.cameras import camera_model
+
+        try:
+            preset = camera_model(camera_table["model"])
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+        scene_table = {**scene_table, "camera": {**preset.camera_fields(), **camera_table}}
     scene_kwargs: dict[str, Any] = {
         k: build_dataclass(cls, scene_table.get(k, {}), f"scene.{k}")
         for k, cls in _SCENE_SECTIONS.items()
@@ -243,7 +275,10 @@ def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSp
         camera_rate_hz = number("camera_rate_hz", 30.0, 5.0, 120.0)
         hold_duration_s = number("hold_duration_s", 1.0, 0.1, 30.0)
         human = build_dataclass(HumanBehaviour, table.get("human", {}), "human")
-        depth_noise = build_dataclass(DepthNoise, table.get("depth_noise", {}), "depth_noise")
+        noise_table = table.get("depth_noise", {})
+        if preset is not None and isinstance(noise_table, dict):
+            noise_table = {**preset.noise_fields(), **noise_table}
+        depth_noise = build_dataclass(DepthNoise, noise_table, "depth_noise")
         skeleton_noise = build_dataclass(
             SkeletonNoise, table.get("skeleton_noise", {}), "skeleton_noise"
         )
@@ -251,9 +286,15 @@ def _spec_from_table(name: str, table: dict[str, Any], source: str) -> EpisodeSp
         # The perception and controller configs are built (and checked) now, not when an
         # episode runs: perception measures from the robot's base, the controller runs at the
         # camera rate (a scenario's own control_rate_hz wins).
+        # The robot knows its camera's datasheet noise (the preset's, not this scenario's
+        # [depth_noise], which stands for the world); a [perception.sensor] table overrides it.
+        perception_table = dict(table.get("perception", {}))
+        sensor_table = perception_table.get("sensor", {})
+        if isinstance(sensor_table, dict):
+            perception_table["sensor"] = {**sensor_knowledge(scene.camera.model), **sensor_table}
         perception = config_from_overrides(
             PerceptionConfig,
-            table.get("perception", {}),
+            perception_table,
             "perception",
             robot_reference=tuple(scene.robot.base_pos),
         )

@@ -11,6 +11,7 @@ An observer (``jarvis_mj.viz.Recorder``) may watch the loop; it never changes it
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 from typing import Protocol
@@ -29,7 +30,7 @@ from jarvis_mj.config.variants import DEFAULT_VARIANT, Variant, apply_variant
 from jarvis_mj.episode.faults import FaultInjector
 from jarvis_mj.episode.scoring import EpisodeResult, Scorer
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.robot.camera_check import CameraCheck, CameraMonitor
+from jarvis_mj.robot.camera_check import CameraCheck, CameraCheckConfig, CameraMonitor
 from jarvis_mj.robot.self_filter import RobotBody, SelfFilter
 from jarvis_mj.sim.human import HumanScript, place_board_in_hand
 from jarvis_mj.sim.scene import SceneNames, build_physics, build_planning_model
@@ -381,8 +382,20 @@ def build_episode(
         rngs={"depth": r_depth, "skeleton": r_skeleton, "check": r_check},
         names=names,
         self_filter=SelfFilter(body),
-        camera_monitor=CameraMonitor(CameraCheck(body, camera.intrinsics)),
+        camera_monitor=CameraMonitor(
+            CameraCheck(body, camera.intrinsics, _camera_check_config(spec, camera))
+        ),
     )
+
+
+def _camera_check_config(spec: EpisodeSpec, camera: DepthCamera) -> CameraCheckConfig:
+    """The camera check for this episode's camera: its pixel tunables as angles at the camera's
+    focal length, its distances grown with the noise the robot knows its camera has at the
+    robot's base (``spec.perception.sensor``)."""
+    k = camera.intrinsics
+    reach = float(np.linalg.norm(np.subtract(spec.scene.camera.pos, spec.scene.robot.base_pos)))
+    sigma = spec.perception.sensor.sigma_m(reach) if spec.perception.sensor.calibrated else 0.0
+    return CameraCheckConfig().for_camera(math.sqrt(k.fx * k.fy), sigma)
 
 
 def run_episode(

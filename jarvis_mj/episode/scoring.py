@@ -79,6 +79,7 @@ class EpisodeResult:
     peak_speed_within_30cm_m_s: float | None = None
     peak_contact_force_n: float | None = None
     handedness: str = "right"  # the person (jarvis_mj.sim.scene.HumanConfig)
+    camera_model: str = "kinect_v1"  # the depth sensor (jarvis_mj.sim.cameras)
     stature_m: float | None = None  # None: the default person
     posture: str = "standing"  # the person's (jarvis_mj.sim.scene.HumanConfig)
     # The camera pose the robot ended with (its calibration, corrected by the camera check)
@@ -292,6 +293,7 @@ class Scorer:
             cycles=self.cycles,
             sensing=sensing,
             handedness=self.spec.scene.human.handedness,
+            camera_model=self.spec.scene.camera.model,
             stature_m=self.spec.scene.human.stature_m,
             posture=self.spec.scene.human.posture,
             variant=self.spec.variant,

@@ -163,27 +163,54 @@ class HumanConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class CameraConfig:
-    """The Kinect-like depth camera, aimed from ``pos`` at ``target`` [m], ``fy`` [px]."""
+    """The depth camera: a sensor ``model`` (:mod:`jarvis_mj.sim.cameras`; its resolution and
+    focal length are the defaults the scenario loader fills in), aimed from ``pos`` at
+    ``target`` [m], ``fy`` [px]. With ``distance_m`` set, ``pos`` is instead ``distance_m``
+    from ``target`` at ``azimuth_deg`` (from world +x toward +y) and ``elevation_deg`` (above
+    the horizontal)."""
 
+    model: str = "kinect_v1"
     pos: tuple[float, float, float] = (0.25, -0.85, 1.95)
     target: tuple[float, float, float] = (0.6, 0.08, 1.1)
     width: int = 640
     height: int = 480
     fy_px: float = 525.0
+    distance_m: float | None = None
+    azimuth_deg: float = -111.0
+    elevation_deg: float = 40.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "pos", check_vector("camera.pos", self.pos, 3, ConfigError))
+        from jarvis_mj.sim.cameras import camera_model
+
+        camera_model(self.model)  # a known preset (ConfigError naming them otherwise)
         object.__setattr__(
             self, "target", check_vector("camera.target", self.target, 3, ConfigError)
         )
+        if self.distance_m is not None:
+            check_ranges(
+                self,
+                {
+                    "distance_m": Range(0.3, 6.0),
+                    "azimuth_deg": Range(-360.0, 360.0),
+                    "elevation_deg": Range(-10.0, 89.0),
+                },
+                ConfigError,
+                "camera",
+            )
+            az, el = math.radians(self.azimuth_deg), math.radians(self.elevation_deg)
+            offset = self.distance_m * np.array(
+                [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
+            )
+            object.__setattr__(self, "pos", tuple((np.asarray(self.target) + offset).tolist()))
+        object.__setattr__(self, "pos", check_vector("camera.pos", self.pos, 3, ConfigError))
         dist = float(np.linalg.norm(np.subtract(self.target, self.pos)))
         if dist < 0.3:
             raise ConfigError(f"camera.target must be at least 0.3 m from camera.pos; got {dist}")
         check_ranges(
             self,
             {
-                "width": Range(16, 640, integer=True),
-                "height": Range(16, 640, integer=True),
+                "width": Range(16, 1280, integer=True),
+                "height": Range(16, 800, integer=True),
                 "fy_px": Range(100.0, 2000.0),
             },
             ConfigError,
@@ -371,6 +398,9 @@ def build_physics(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
     cam.fovy = cfg.camera.fovy_deg
     cam.resolution = [cfg.camera.width, cfg.camera.height]
+    # The offscreen buffer full sensing renders into holds the camera's image.
+    root.visual.global_.offwidth = max(int(root.visual.global_.offwidth), cfg.camera.width)
+    root.visual.global_.offheight = max(int(root.visual.global_.offheight), cfg.camera.height)
 
     robot_frame = root.worldbody.add_frame(
         pos=list(cfg.robot.base_pos), quat=_yaw_quat(cfg.robot.base_yaw_rad)

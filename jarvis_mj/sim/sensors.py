@@ -43,7 +43,9 @@ _OPTICAL_FROM_MUJOCO = np.diag([1.0, -1.0, -1.0])
 class DepthNoise:
     """Kinect-like depth errors [m].
 
-    ``sigma_at_1m_m`` is the Gaussian noise at 1 m, growing with depth squared;
+    ``sigma_at_1m_m`` is the Gaussian noise at 1 m, growing with depth squared (structured
+    light, stereo); a time-of-flight camera adds ``sigma_const_m + sigma_linear_m · z`` (its
+    error grows slowly with depth: ``jarvis_mj.sim.cameras``);
     ``quantization_at_1m_m`` the depth step at 1 m, also growing with depth squared (disparity
     quantisation); pixels next to a depth jump larger than ``edge_jump_m`` lose their return with
     probability ``edge_dropout``; beyond ``max_range_m`` or nearer than ``min_range_m`` there is
@@ -52,6 +54,8 @@ class DepthNoise:
 
     enabled: bool = True
     sigma_at_1m_m: float = 0.0015
+    sigma_const_m: float = 0.0
+    sigma_linear_m: float = 0.0
     quantization_at_1m_m: float = 0.001
     edge_jump_m: float = 0.05
     edge_dropout: float = 0.5
@@ -59,11 +63,18 @@ class DepthNoise:
     min_range_m: float = 0.4
     max_range_m: float = 4.0
 
+    def sigma_m(self, z_m: float) -> float:
+        """The axial noise's standard deviation at depth ``z_m`` [m]."""
+        z = float(z_m)
+        return max(self.sigma_const_m + self.sigma_linear_m * z + self.sigma_at_1m_m * z * z, 0.0)
+
     def __post_init__(self) -> None:
         check_ranges(
             self,
             {
                 "sigma_at_1m_m": Range(0.0, 0.05),
+                "sigma_const_m": Range(0.0, 0.05),
+                "sigma_linear_m": Range(-0.05, 0.05),
                 "quantization_at_1m_m": Range(0.0, 0.05),
                 "edge_jump_m": Range(0.001, 1.0),
                 "edge_dropout": Range(0.0, 1.0),
@@ -79,7 +90,10 @@ class DepthNoise:
         """Noisy copy of a clean z-depth image (H, W) float32; 0 marks no return."""
         z = depth.astype(np.float32, copy=True)
         valid = (z > self.min_range_m) & (z < self.max_range_m)
-        if self.sigma_at_1m_m > 0:
+        if self.sigma_const_m or self.sigma_linear_m:
+            sigma = self.sigma_const_m + self.sigma_linear_m * z + self.sigma_at_1m_m * z * z
+            z += rng.standard_normal(z.shape).astype(np.float32) * np.maximum(sigma, 0.0)
+        elif self.sigma_at_1m_m > 0:
             z += (rng.standard_normal(z.shape) * self.sigma_at_1m_m).astype(np.float32) * z * z
         if self.quantization_at_1m_m > 0:
             step = np.maximum(self.quantization_at_1m_m * z * z, 1e-6)

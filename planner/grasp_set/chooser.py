@@ -10,6 +10,7 @@ some frames).
 from __future__ import annotations
 
 import collections
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from planner.rotations import angle_between
 
 if TYPE_CHECKING:
     from planner.config import ControllerConfig
+    from planner.grasp_set.config import GraspSetConfig
 
 __all__ = ["GraspChooser"]
 
@@ -123,6 +125,7 @@ class GraspChooser:
         gs = cfg.grasp_set
         if result.grasp is None or result.target_points.shape[0] < gs.min_board_points:
             return None
+        gs = _noise_aware(gs, result.depth_sigma_m)
         gripper = None
         if tcp_p is not None and tcp_r is not None:
             ax = self.search.axes
@@ -338,3 +341,25 @@ class GraspChooser:
             ch.member = None
             return None
         return self.edges.frame(ch.member)
+
+
+OBSTACLE_NOISE_SIGMAS = 3.0
+"""Points off the board's plane by fewer depth-noise deviations than this may be the board's
+own noisy returns, not a finger (3: 0.3% of them)."""
+_OBSTACLE_BAND_M = 0.01  # the obstacle band keeps at least this height
+
+
+def _noise_aware(gs: GraspSetConfig, depth_sigma_m: float) -> GraspSetConfig:
+    """The grasp set's tuning for a frame whose depth noise at the board is ``depth_sigma_m``:
+    the obstacle band starts no lower than :data:`OBSTACLE_NOISE_SIGMAS` deviations off the
+    plane (and keeps :data:`_OBSTACLE_BAND_M` of height below ``obstacle_max_height_m``); the
+    same config when the noise is low enough (the Kinect-like camera within 1.8 m)."""
+    low = min(OBSTACLE_NOISE_SIGMAS * depth_sigma_m, gs.obstacle_max_height_m - _OBSTACLE_BAND_M)
+    if low <= gs.obstacle_min_height_m:
+        return gs
+    return _replaced(gs, low)
+
+
+@functools.lru_cache(maxsize=64)
+def _replaced(gs: GraspSetConfig, obstacle_min_height_m: float) -> GraspSetConfig:
+    return gs.replace(obstacle_min_height_m=obstacle_min_height_m)

@@ -17,6 +17,7 @@ from jarvis_mj.config.scenario import (
     controller_config,
     load_scenario,
     perception_config,
+    sensor_knowledge,
 )
 from jarvis_mj.errors import ConfigError
 from perception import PerceptionConfig
@@ -201,7 +202,11 @@ def test_spec_carries_the_built_configs(tmp_path: Path) -> None:
     assert isinstance(spec.controller, ControllerConfig)
     assert spec.perception.robot_reference == tuple(spec.scene.robot.base_pos)
     assert spec.controller.control_rate_hz == spec.camera_rate_hz
-    assert spec.perception == PerceptionConfig(robot_reference=spec.scene.robot.base_pos)
+    # the defaults, with what the robot knows of its camera (the Kinect's datasheet noise)
+    bare = PerceptionConfig(robot_reference=spec.scene.robot.base_pos)
+    assert spec.perception == bare.replace(
+        sensor=bare.sensor.replace(**sensor_knowledge(spec.scene.camera.model))
+    )
     assert perception_config(spec) is spec.perception
     assert controller_config(spec) is spec.controller
     own = _write(tmp_path, 'name = "x"\ncamera_rate_hz = 20\n[controller]\ncontrol_rate_hz = 50\n')

@@ -17,6 +17,7 @@ from perception import (
     PerceptionConfig,
     PerceptionError,
     RansacConfig,
+    SensorConfig,
 )
 
 CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0))
@@ -28,7 +29,9 @@ SECTIONS = {
     "board": BoardConfig,
     "grasp": GraspConfig,
     "filters": FiltersConfig,
+    "sensor": SensorConfig,
 }
+NEWER_SECTIONS = {"sensor"}  # sections added after the flat config (no flat names to move)
 TOP = {"robot_reference", "world_up", "depth_min_m", "depth_max_m", "seed"}
 # The flat config's defaults (perception/perceiver.py before the sections), by flat name.
 FLAT_DEFAULTS = {
@@ -112,7 +115,12 @@ def test_every_flat_field_has_a_place_and_keeps_its_default() -> None:
     # the paths are distinct and name every section field exactly once
     paths = set(moved.values())
     assert len(paths) == len(moved)
-    fields = {f"{s}.{f.name}" for s, kind in SECTIONS.items() for f in dataclasses.fields(kind)}
+    fields = {
+        f"{s}.{f.name}"
+        for s, kind in SECTIONS.items()
+        if s not in NEWER_SECTIONS
+        for f in dataclasses.fields(kind)
+    }
     assert paths == fields
 
 

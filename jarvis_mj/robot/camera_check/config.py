@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from jarvis_mj.errors import ConfigError
 from perception.checks import Range, check_ranges
 
-__all__ = ["CameraCheckConfig"]
+__all__ = ["REFERENCE_FOCAL_PX", "RMS_SIGMAS", "TRIM_SIGMAS", "CameraCheckConfig"]
+
+REFERENCE_FOCAL_PX = 525.0
+"""The focal length the pixel tunables were set for (the Kinect-like camera at 640 x 480) [px]."""
+TRIM_SIGMAS = 2.5
+"""A trimming distance keeps points within this many noise deviations at least (2.5: 99% of a
+surface's own returns)."""
+RMS_SIGMAS = 1.5
+"""A fit's residual may reach this many noise deviations (its inliers' RMS is about 1 σ)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -55,6 +64,25 @@ class CameraCheckConfig:
     recheck_tolerance_deg: float = 0.6
     recheck_tolerance_m: float = 0.015
     retry_s: float = 0.2
+
+    def for_camera(self, focal_px: float, sigma_m: float) -> CameraCheckConfig:
+        """The same check for another camera (issue 30): the pixel tunables (``cell_px``,
+        ``search_px``, ``fine_search_px``) kept as angles, scaled by ``focal_px`` /
+        :data:`REFERENCE_FOCAL_PX`; the distances a fit is judged by no tighter than the depth
+        noise at the robot, ``sigma_m``, allows: each trimming distance at least
+        :data:`TRIM_SIGMAS` noise deviations, ``max_rms_m`` at least :data:`RMS_SIGMAS`. The
+        Kinect-like camera at the default place gets this config back unchanged."""
+        px = focal_px / REFERENCE_FOCAL_PX
+        trim = TRIM_SIGMAS * sigma_m
+        return dataclasses.replace(
+            self,
+            cell_px=max(1, min(32, round(self.cell_px * px))),
+            search_px=min(200, round(self.search_px * px)),
+            fine_search_px=min(100, round(self.fine_search_px * px)),
+            trim_m=tuple(min(1.0, max(t, trim)) for t in self.trim_m),
+            recheck_trim_m=tuple(min(1.0, max(t, trim)) for t in self.recheck_trim_m),
+            max_rms_m=min(0.1, max(self.max_rms_m, RMS_SIGMAS * sigma_m)),
+        )
 
     def __post_init__(self) -> None:
         check_ranges(
