@@ -18,17 +18,30 @@ inlier to the paper's projected extended point. Errors are against the analytic 
 
 Writes ``bench/results/perception.json``. Open3D is optional (``pip install open3d``; needs
 Debian's ``libusb-1.0-0``); without it the Open3D keys are null.
+
+``--baseline REV`` also times the ``perception/`` package of git revision ``REV`` (exported
+into a temporary folder as ``perception_baseline``) on the same frames, each of its updates
+right after ours: the ``baseline_*`` keys, ``speedup_*vs_baseline`` (its median over ours)
+and ``baseline_*differences`` (frames whose status, plane, target point count or grasp
+differ from ours; 0 when the two compute the same).
 """
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import datetime
+import importlib
 import json
 import os
 import platform
+import re
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -104,22 +117,86 @@ def open3d_pipeline(scene: Scene, cfg: PerceptionConfig) -> tuple[np.ndarray, np
     return n, np.asarray(target.points)[idx[0]]
 
 
+def load_baseline(rev: str) -> ModuleType:
+    """The ``perception/`` package of git revision ``rev``, imported as
+    ``perception_baseline`` from a temporary folder (its own absolute imports renamed)."""
+    folder = Path(tempfile.mkdtemp(prefix="perception_baseline_"))
+    tar = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", rev, "perception"], check=True, capture_output=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=tar, check=True)
+    package = folder / "perception_baseline"
+    (folder / "perception").rename(package)
+    for path in package.glob("*.py"):
+        text = re.sub(r"\b(from|import) perception\b", r"\1 perception_baseline", path.read_text())
+        path.write_text(text)
+    sys.path.insert(0, str(folder))
+    return importlib.import_module("perception_baseline")
+
+
+def _as_baseline(value: object, baseline: ModuleType) -> object:
+    """``value`` (a config, a frame, a skeleton, their fields) as the baseline package's
+    types (the fields the baseline's class has)."""
+    cls = type(value)
+    if dataclasses.is_dataclass(value) and cls.__module__.startswith("perception."):
+        module = importlib.import_module(cls.__module__.replace("perception", baseline.__name__, 1))
+        target = getattr(module, cls.__name__)
+        known = {f.name for f in dataclasses.fields(target) if f.init}
+        fields = {
+            f.name: _as_baseline(getattr(value, f.name), baseline)
+            for f in dataclasses.fields(value)
+            if f.init and f.name in known
+        }
+        return target(**fields)
+    return value
+
+
+def _same_result(a: object, b: object) -> bool:
+    """Whether two PerceptionResults agree: status, plane, target point count, grasp."""
+    if a.status.name != b.status.name:  # type: ignore[attr-defined]
+        return False
+    if a.target_points.shape != b.target_points.shape:  # type: ignore[attr-defined]
+        return False
+    for name, attrs in (("plane", ("normal", "offset")), ("grasp", ("position", "rotation"))):
+        x, y = getattr(a, name), getattr(b, name)
+        if (x is None) != (y is None):
+            return False
+        if x is not None and not all(np.array_equal(getattr(x, f), getattr(y, f)) for f in attrs):
+            return False
+    return True
+
+
 def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values), q))
 
 
 def measure(
-    scenes: list[Scene], cfg: PerceptionConfig, truth_in_aoi: bool
+    scenes: list[Scene],
+    cfg: PerceptionConfig,
+    truth_in_aoi: bool,
+    baseline: ModuleType | None = None,
 ) -> dict[str, list[float]]:
-    """Interleaved timings and errors of ours and Open3D on ``scenes``."""
+    """Interleaved timings and errors of ours, Open3D and the ``baseline`` package on
+    ``scenes``."""
     perceiver = Perceiver(cfg)
-    out: dict[str, list[float]] = {k: [] for k in ("ms", "n", "g", "o_ms", "o_n", "o_g")}
-    for sc in scenes:  # warm-up
+    keys = ("ms", "n", "g", "o_ms", "o_n", "o_g", "b_ms", "b_diff")
+    out: dict[str, list[float]] = {k: [] for k in keys}
+    old = None
+    inputs: list[tuple[object, object]] = []
+    if baseline is not None:
+        old = baseline.Perceiver(_as_baseline(cfg, baseline))
+        inputs = [
+            (_as_baseline(sc.frame, baseline), _as_baseline(sc.skeleton, baseline)) for sc in scenes
+        ]
+    for k, sc in enumerate(scenes):  # warm-up
         perceiver.reset()
         perceiver.update(sc.frame, sc.skeleton)
         if o3d is not None:
             open3d_pipeline(sc, cfg)
-    for sc in scenes:
+        if old is not None:
+            old.reset()
+            old.update(*inputs[k])
+    for k, sc in enumerate(scenes):
         if truth_in_aoi:
             box = _aoi(cfg, sc.skeleton.elbow, sc.skeleton.hand)
             truth = sc.true_grasp_point_in(
@@ -140,6 +217,13 @@ def measure(
                     print(f"ours: {result.status.name} on a scene (counted as inf error)")
                     out["n"].append(np.inf)
                     out["g"].append(np.inf)
+            if old is not None:
+                old.reset()
+                t0 = time.perf_counter()
+                old_result = old.update(*inputs[k])
+                out["b_ms"].append((time.perf_counter() - t0) * 1e3)
+                if rep == 0:
+                    out["b_diff"].append(0.0 if _same_result(result, old_result) else 1.0)
             if o3d is None:
                 continue
             t0 = time.perf_counter()
@@ -171,10 +255,23 @@ def summary(m: dict[str, list[float]], prefix: str = "") -> dict[str, object]:
     }
     if m["o_ms"]:
         res[f"speedup_{p}vs_open3d"] = percentile(m["o_ms"], 50) / percentile(m["ms"], 50)
+    if m["b_ms"]:
+        res[f"baseline_{p}median_ms"] = percentile(m["b_ms"], 50)
+        res[f"baseline_{p}p99_ms"] = percentile(m["b_ms"], 99)
+        res[f"speedup_{p}vs_baseline"] = percentile(m["b_ms"], 50) / percentile(m["ms"], 50)
+        res[f"baseline_{p}differences"] = int(sum(m["b_diff"]))
     return res
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--baseline",
+        metavar="REV",
+        help="also time perception/ of this git revision on the same frames",
+    )
+    args = parser.parse_args()
+    baseline = load_baseline(args.baseline) if args.baseline else None
     cfg = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0))
     scenes = [make_scene(seed, dropout=0.02, flying_pixels=0.05) for seed in range(SCENES)]
     if o3d is not None:
@@ -185,7 +282,7 @@ def main() -> None:
     t0 = time.perf_counter()
     Perceiver(cfg).update(scenes[0].frame, scenes[0].skeleton)
     first_update_s = time.perf_counter() - t0
-    base = measure(scenes, cfg, truth_in_aoi=False)
+    base = measure(scenes, cfg, truth_in_aoi=False, baseline=baseline)
     out: dict[str, object] = summary(base)
     # Rounded-palm hand scenes (issue 18) at each camera distance, full frames with a far
     # wall, Kinect-like noise 1.5 mm z^2, random 60-160 x 50-120 mm boards and tilts.
@@ -194,7 +291,9 @@ def main() -> None:
             make_hand_scene(1000 + s, camera_distance_m=dist, window_only=False)
             for s in range(HAND_SCENES)
         ]
-        out.update(summary(measure(hand, cfg, truth_in_aoi=True), f"hand_{dist:.1f}m_"))
+        out.update(
+            summary(measure(hand, cfg, truth_in_aoi=True, baseline=baseline), f"hand_{dist:.1f}m_")
+        )
     # Adult hands (issue 17): statures 1.50-1.95 m, every third one left-handed.
     rng = np.random.default_rng(17)
     adult = [
@@ -203,11 +302,12 @@ def main() -> None:
         )
         for s in range(HAND_SCENES)
     ]
-    out.update(summary(measure(adult, cfg, truth_in_aoi=True), "adult_hand_"))
+    out.update(summary(measure(adult, cfg, truth_in_aoi=True, baseline=baseline), "adult_hand_"))
     out.update(
         {
             "ours_first_update_s": first_update_s,
             "open3d_version": o3d.__version__ if o3d is not None else None,
+            "baseline_rev": args.baseline,
             "frames": len(base["ms"]),
             "hand_frames_per_distance": HAND_SCENES * REPEATS,
             "machine": machine(),
