@@ -11,11 +11,13 @@ estimated from the tracked forearm (``perception.skeleton.hand_length``) give th
 from __future__ import annotations
 
 import collections
+import functools
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from synth import angle_deg, make_adult_hand_scene
+from synth import HandScene, angle_deg, make_adult_hand_scene
 
 from perception import FiltersConfig, Perceiver, PerceptionConfig, PerceptionError, Status
 from perception.segment import hand_tolerances
@@ -28,6 +30,22 @@ from perception.skeleton import (
 
 CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), filters=FiltersConfig(plane=False))
 STATURES = (1.50, 1.72, 1.95)
+
+
+@functools.lru_cache(maxsize=64)
+def _scene(seed: int, stature: float, **scene) -> HandScene:
+    """``make_adult_hand_scene``, each frame synthesised once for the two tests that read the
+    same 20 frames per stature (scaled and fixed tolerances): synthesis, not perception, is
+    most of their time. The depth is read-only, so neither test can change the other's frame."""
+    sc = make_adult_hand_scene(seed, stature, left=seed % 3 == 2, **scene)
+    sc.frame.depth_m.flags.writeable = False
+    return sc
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _drop_scenes() -> Iterator[None]:
+    yield
+    _scene.cache_clear()
 
 
 @pytest.mark.parametrize("stature", [1.40, 1.50, 1.72, 1.95, 2.10])
@@ -80,7 +98,7 @@ def test_new_fields_are_validated(field: str, value: object) -> None:
 def _run(cfg: PerceptionConfig, stature: float, seeds: range, **scene):
     normal, grasp, misses = [], [], collections.Counter()
     for seed in seeds:
-        sc = make_adult_hand_scene(seed, stature, left=seed % 3 == 2, **scene)
+        sc = _scene(seed, stature, **scene)
         r = Perceiver(cfg).update(sc.frame, sc.skeleton)
         if not r.ok:
             misses[r.status.name] += 1

@@ -9,9 +9,12 @@ far-edge rule on the part of the board inside the AoI (``HandScene.true_grasp_po
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
-from synth import angle_deg, make_hand_scene
+from synth import HandScene, angle_deg, make_hand_scene
 
 from perception import FiltersConfig, Perceiver, PerceptionConfig, Status
 
@@ -19,10 +22,26 @@ CFG = PerceptionConfig(robot_reference=(0.0, 0.0, 0.0), filters=FiltersConfig(pl
 FRAMES = 120
 
 
+@functools.lru_cache(maxsize=64)
+def _scene(seed: int, **scene) -> HandScene:
+    """``make_hand_scene``, each frame synthesised once for the tests that share it (the same
+    30 seeds at 0.9 m, the small boards' 30): synthesis, not perception, is most of their time.
+    The depth is read-only, so no test can change a frame another one reads."""
+    sc = make_hand_scene(seed, **scene)
+    sc.frame.depth_m.flags.writeable = False
+    return sc
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _drop_scenes() -> Iterator[None]:
+    yield
+    _scene.cache_clear()
+
+
 def _errors(cfg: PerceptionConfig, seeds: range, **scene) -> tuple[np.ndarray, np.ndarray]:
     normal, grasp = [], []
     for seed in seeds:
-        sc = make_hand_scene(seed, **scene)
+        sc = _scene(seed, **scene)
         r = Perceiver(cfg).update(sc.frame, sc.skeleton)
         assert r.status is Status.OK, (seed, r.status)
         assert r.grasp is not None and r.plane is not None and r.aoi is not None
@@ -64,7 +83,7 @@ def test_the_paper_takes_the_palm_where_ours_does_not() -> None:
     seeds = range(200, 230)
     bad = 0
     for seed in seeds:
-        sc = make_hand_scene(seed, board_size_m=(0.06, 0.05), palm_roll_deg=0.0)
+        sc = _scene(seed, board_size_m=(0.06, 0.05), palm_roll_deg=0.0)
         r = Perceiver(paper).update(sc.frame, sc.skeleton)
         if not r.ok or angle_deg(r.plane.normal, sc.board.normal) > 3.0:
             bad += 1
@@ -90,7 +109,7 @@ def test_strided_sampling_keeps_the_accuracy_of_every_pixel() -> None:
     n_f, g_f = _errors(full, seeds, camera_distance_m=0.9)
     strided = fine = 0
     for seed in seeds:
-        sc = make_hand_scene(seed, camera_distance_m=0.9)
+        sc = _scene(seed, camera_distance_m=0.9)
         a = Perceiver(CFG).update(sc.frame, sc.skeleton)
         b = Perceiver(full).update(sc.frame, sc.skeleton)
         assert a.grasp is not None and b.grasp is not None
