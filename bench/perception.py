@@ -29,6 +29,7 @@ differ from ours; 0 when the two compute the same).
 from __future__ import annotations
 
 import argparse
+import atexit
 import dataclasses
 import datetime
 import importlib
@@ -36,6 +37,7 @@ import json
 import os
 import platform
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -121,6 +123,7 @@ def load_baseline(rev: str) -> ModuleType:
     """The ``perception/`` package of git revision ``rev``, imported as
     ``perception_baseline`` from a temporary folder (its own absolute imports renamed)."""
     folder = Path(tempfile.mkdtemp(prefix="perception_baseline_"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
     tar = subprocess.run(
         ["git", "-C", str(ROOT), "archive", rev, "perception"], check=True, capture_output=True
     ).stdout
