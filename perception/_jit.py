@@ -23,8 +23,9 @@ Compiled code is cached next to the kernel modules (``perception/__pycache__``),
 the first import on a machine pays the compile (~10 s); set ``NUMBA_DISABLE_JIT=1`` to
 run them as Python (slow, for debugging). numba invalidates a kernel's cache only when
 *its own* file changes: a kernel calling one from another file keeps the old callee
-compiled in until its file changes or ``perception/__pycache__`` is cleared (today only
-``_segment_kernels.grow_board`` does, calling two RANSAC kernels).
+compiled in until its file changes or ``perception/__pycache__`` is cleared (today
+``_segment_kernels``' ``grow_board``, ``select_board`` and the edge-on search call RANSAC
+kernels: clear the cache after editing ``_ransac_kernels.py``).
 """
 
 from __future__ import annotations

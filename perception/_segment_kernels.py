@@ -1,8 +1,10 @@
 """Compiled loops of the segmentation stage (:mod:`perception.segment`); see
 :mod:`perception._jit`.
 
-* :func:`largest_component` – one-pass union–find 8-connected components (replaces
-  ``scipy.ndimage.label``, same tie-break);
+* :func:`largest_component`, :func:`core_component` – one-pass union–find 8-connected
+  components (replaces ``scipy.ndimage.label``, same tie-break), of the kept pixels or of
+  their core grown back by a pixel; both are :func:`_components`, which counts the core,
+  labels and sizes in one raster scan;
 * :func:`grow_board` – the board from the plane inliers: largest component, trimmed
   refit, LO-RANSAC re-selection rounds;
 * :func:`planar_extent` – the board's largest in-plane extent;
