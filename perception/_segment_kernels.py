@@ -528,6 +528,27 @@ INFO_COLUMNS = 9  # verdict, points, hand distance, reach, extent, faces cut, sp
 # seen edge-on (0/1)
 
 
+@jit_inline
+def _chord(
+    c_lo: np.ndarray,
+    c_hi: np.ndarray,
+    tang: np.ndarray,
+    j: int,
+    near_lo: bool,
+    x: float,
+    y: float,
+    z: float,
+) -> None:
+    """Widen the chord of the AoI face on axis ``j`` (its lower face when ``near_lo``, else
+    its upper one) by the point (x, y, z): its coordinate along the face's tangent
+    ``tang[j]`` (:func:`_board_features`)."""
+    v = x * tang[j, 0] + y * tang[j, 1]
+    v += z * tang[j, 2]
+    f = j if near_lo else j + 3
+    c_lo[f] = min(c_lo[f], v)
+    c_hi[f] = max(c_hi[f], v)
+
+
 @jit
 def _board_features(
     points: np.ndarray,
@@ -582,39 +603,44 @@ def _board_features(
         tang[j, 0], tang[j, 1], tang[j, 2] = t0 / tn, t1 / tn, t2 / tn
     c_lo = np.full(6, math.inf)
     c_hi = np.full(6, -math.inf)
-    e_lo = np.full(2, math.inf)
-    e_hi = np.full(2, -math.inf)
+    # the loop's constants as scalars (array entries would be reloaded at every point)
+    hx, hy, hz = hand[0], hand[1], hand[2]
+    lo0, lo1, lo2 = lo[0] + face_tol, lo[1] + face_tol, lo[2] + face_tol
+    hi0, hi1, hi2 = hi[0] - face_tol, hi[1] - face_tol, hi[2] - face_tol
+    a00, a10, a20 = in_plane[0, 0], in_plane[1, 0], in_plane[2, 0]
+    a01, a11, a21 = in_plane[0, 1], in_plane[1, 1], in_plane[2, 1]
+    e_lo0 = e_lo1 = math.inf
+    e_hi0 = e_hi1 = -math.inf
     for i in range(points.shape[0]):
         if not mask[i]:
             continue
-        dx, dy, dz = points[i, 0] - hand[0], points[i, 1] - hand[1], points[i, 2] - hand[2]
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        dx, dy, dz = x - hx, y - hy, z - hz
         if along:
             r = dx * zx + dy * zy + dz * zz
         else:
             h = dx * nx + dy * ny + dz * nz
             r = math.sqrt(max(dx * dx + dy * dy + dz * dz - h * h, 0.0))
         reach = max(reach, r)
-        for j in range(3):
-            near_lo = points[i, j] <= lo[j] + face_tol
-            near_hi = points[i, j] >= hi[j] - face_tol
-            if near_lo or near_hi:
-                v = points[i, 0] * tang[j, 0] + points[i, 1] * tang[j, 1]
-                v += points[i, 2] * tang[j, 2]
-                f = j if near_lo else j + 3
-                c_lo[f] = min(c_lo[f], v)
-                c_hi[f] = max(c_hi[f], v)
-        for j in range(2):
-            v = points[i, 0] * in_plane[0, j] + points[i, 1] * in_plane[1, j]
-            v += points[i, 2] * in_plane[2, j]
-            e_lo[j] = min(e_lo[j], v)
-            e_hi[j] = max(e_hi[j], v)
+        if x <= lo0 or x >= hi0:
+            _chord(c_lo, c_hi, tang, 0, x <= lo0, x, y, z)
+        if y <= lo1 or y >= hi1:
+            _chord(c_lo, c_hi, tang, 1, y <= lo1, x, y, z)
+        if z <= lo2 or z >= hi2:
+            _chord(c_lo, c_hi, tang, 2, z <= lo2, x, y, z)
+        v = x * a00 + y * a10
+        v += z * a20
+        e_lo0, e_hi0 = min(e_lo0, v), max(e_hi0, v)
+        v = x * a01 + y * a11
+        v += z * a21
+        e_lo1, e_hi1 = min(e_lo1, v), max(e_hi1, v)
     faces = 0
     cut = np.zeros(6, np.bool_)
     for f in range(6):
         cut[f] = c_hi[f] - c_lo[f] >= min_chord
         faces += cut[f]
     spans = faces >= 3 or (cut[0] and cut[3]) or (cut[1] and cut[4]) or (cut[2] and cut[5])
-    extent = max(e_hi[0] - e_lo[0], e_hi[1] - e_lo[1])
+    extent = max(e_hi0 - e_lo0, e_hi1 - e_lo1)
     return hand_dist, reach, extent, faces, spans, 0.0
 
 
