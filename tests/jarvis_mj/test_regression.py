@@ -47,9 +47,9 @@ its seeds are always 1000 onwards, so a given code runs the same episodes.
 ``test_the_rules_take_half_the_episodes_of_the_fixed_batch`` recompute all of it;
 ``test_the_walk_is_exact`` checks the sums against scipy's binomial and against every
 sequence of a small rule. At 10 episodes, the size before issue 14, a system at 0.75 passed a
-0.90 threshold 24% of the time. The batch takes about 4 minutes on 2 cores; it is marked
-``slow`` (``pytest -m "not slow"`` skips it locally; CI runs it), and the suite starts it first
-(tests/conftest.py) so that the other tests use the cores it leaves.
+0.90 threshold 24% of the time. The batch takes about half the fixed batch's 9 minutes on 2
+cores; it is marked ``slow`` (``pytest -m "not slow"`` skips it locally; CI runs it), and the
+suite starts it first (tests/conftest.py) so that the other tests use the cores it leaves.
 """
 
 from __future__ import annotations
@@ -298,6 +298,7 @@ def run_sequential(path: Path) -> tuple[dict[str, bool], list[dict[str, Any]]]:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("batch")  # with test_signals' timed tests, which run after it
 def test_success_rates(tmp_path: Path) -> None:
     out = Path(os.environ.get("JARVIS_REGRESSION_OUT", tmp_path))
     verdicts, records = run_sequential(out / "regression.jsonl")

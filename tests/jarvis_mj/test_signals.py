@@ -26,7 +26,12 @@ from jarvis_mj.batch.evaluate import read_records, run_batch
 from jarvis_mj.errors import ConfigError
 from jarvis_mj.sim.sensors import DEFAULT_SENSING
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
+pytestmark = [
+    pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals"),
+    # Under xdist (--dist loadgroup) on the regression batch's worker, after it: these tests
+    # time exits and first records, which the batch's own workers must not slow down.
+    pytest.mark.xdist_group("batch"),
+]
 
 EXIT_WITHIN_S = 6.0  # the target is about 2 s; headroom for a loaded CI machine
 SURVIVOR_WAIT_S = 5.0
