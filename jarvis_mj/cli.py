@@ -182,7 +182,7 @@ def _parser() -> argparse.ArgumentParser:
     pc.add_argument("--rrd", type=Path, help="save a Rerun recording here")
 
     bp = sub.add_parser("bench", help="run a benchmark from bench/")
-    bp.add_argument("name", choices=["perception", "planner", "loop", "ros"])
+    bp.add_argument("name", choices=["perception", "planner", "loop", "ros", "cameras"])
     return p
 
 

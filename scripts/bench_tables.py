@@ -300,12 +300,71 @@ def _ros(f: _Reader) -> list[str]:
     ]
 
 
+def _cameras(f: _Reader) -> list[str]:
+    from jarvis_mj.sim.cameras import CAMERA_MODELS
+
+    rows = []
+    for name in CAMERA_MODELS:
+        for d in ("0.9", "1.8"):
+            p = f"{name}_{d}m_"
+            if not f.has(p + "ours_median_ms"):
+                continue
+            rows.append(
+                [
+                    f"`{name}`",
+                    d,
+                    f(p + "ours_median_ms", 3),
+                    f(p + "open3d_median_ms", 3),
+                    f(p + "speedup_vs_open3d", 3),
+                    f(p + "ours_normal_err_deg", 3),
+                    f(p + "open3d_normal_err_deg", 3),
+                    f(p + "ours_grasp_err_mm", 3),
+                    f(p + "open3d_grasp_err_mm", 3),
+                    f(p + "ours_grasp_err_p95_mm", 3),
+                    f(p + "ours_ok_fraction", 3),
+                ]
+            )
+            for k in (
+                "ours_p99_ms", "open3d_p99_ms", "ours_normal_err_p95_deg",
+                "open3d_normal_err_p95_deg", "open3d_grasp_err_p95_mm",
+            ):  # fmt: skip
+                if f.has(p + k):
+                    f(p + k)
+    for k in ("open3d_version", "machine"):
+        if f.has(k):
+            f(k)
+    return [
+        f"Perception per camera model (`jarvis_mj.sim.cameras`: its resolution, focal length and "
+        f"noise) on {f('scenes_per_model_and_distance')} hand scenes per model and distance, "
+        f"{f('repeats')} timed repeats, ours with what the robot knows of the camera against "
+        f"Open3D {f('open3d_version')} (5 mm slab) on the same frames; medians:",
+        "",
+        *_table(
+            [
+                "model",
+                "distance [m]",
+                "ours [ms]",
+                "Open3D [ms]",
+                "speed-up",
+                "ours normal err [deg]",
+                "Open3D normal err [deg]",
+                "ours grasp err [mm]",
+                "Open3D grasp err [mm]",
+                "ours grasp err p95 [mm]",
+                "ours ok [fraction]",
+            ],
+            rows,
+        ),
+    ]
+
+
 BENCHES: dict[str, Callable[[_Reader], list[str]]] = {
     "perception": _perception,
     "planner": _planner,
     "loop": _loop,
     "self_filter": _self_filter,
     "ros": _ros,
+    "cameras": _cameras,
 }
 """Bench name (``bench/NAME.py`` writes ``bench/results/NAME.json``) -> its table formatter."""
 

@@ -38,7 +38,7 @@ SCENARIOS = [
 
 README = ROOT / "README.md"
 FIGURES = ROOT / "docs" / "figures.md"
-BENCH_NAMES = ("perception", "planner", "loop", "self_filter", "ros")
+BENCH_NAMES = ("perception", "planner", "loop", "self_filter", "ros", "cameras")
 
 
 def _fail(why: str, path: Path) -> NoReturn:
