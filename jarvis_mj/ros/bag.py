@@ -471,6 +471,7 @@ def read_frames(
         if markers_topic is not None:
             wanted.add(markers_topic)
         state = _Reader(o)
+        skeleton_frames = {f for _, elbow, hand in state.joint_frames() for f in (elbow, hand)}
         index = 0
         last_log = 0
         messages = source.messages(wanted)
@@ -532,9 +533,7 @@ def read_frames(
             elif topic in (rn.TF_TOPIC, rn.TF_STATIC_TOPIC):
                 state.tf.add(msg, static=topic == rn.TF_STATIC_TOPIC)
                 if o.skeleton == "tf" and any(
-                    str(ts.child_frame_id).lstrip("/")
-                    in {f for s in state.joint_frames() for f in s[1:]}
-                    for ts in msg.transforms
+                    str(ts.child_frame_id).lstrip("/") in skeleton_frames for ts in msg.transforms
                 ):
                     state.skeleton_seen = True
             elif topic == markers_topic:
@@ -560,7 +559,7 @@ def read_frames(
                 f"CameraInfo on {info_topic} and were skipped"
             )
         if not state.skeleton_seen:
-            names = sorted({f for s in state.joint_frames() for f in s[1:]})
+            names = sorted(skeleton_frames)
             what = f"TF frames {names}" if o.skeleton == "tf" else f"markers on {markers_topic}"
             raise BagError(
                 f"the skeleton was never seen: no {what}; accepted: --skeleton tf with "

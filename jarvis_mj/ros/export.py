@@ -288,7 +288,7 @@ class McapRecorder:
             log_ns,
         )
         self._calibration = world_from_optical.copy()
-        self._world_from_link = world_from_link
+        self._link_from_world = np.linalg.inv(world_from_link)
 
     # -- observer protocol --------------------------------------------------------------------
     def on_start(self, episode: Episode) -> None:
@@ -337,7 +337,7 @@ class McapRecorder:
         )
         skel = episode.last_skeleton
         if skel is not None and skel.tracked:
-            link_from_world = np.linalg.inv(self._world_from_link)
+            link_from_world = self._link_from_world
             stamp = ns_from_s(skel.stamp_s)
             transforms = []
             for joint, p in (("elbow", skel.elbow), ("hand", skel.hand)):

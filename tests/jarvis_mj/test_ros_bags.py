@@ -5,7 +5,6 @@ skeleton, ``eval --mcap-failures``, and bad bags (one clear line, what was read 
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,7 @@ import pytest
 
 from jarvis_mj.cli import main
 from jarvis_mj.episode.loop import build_episode
+from jarvis_mj.errors import ConfigError
 from jarvis_mj.ros import names as rn
 from jarvis_mj.ros.bag import AZURE_KINECT_JOINTS, BagOptions, read_frames
 from jarvis_mj.ros.export import BagWriter, McapRecorder
@@ -353,9 +353,8 @@ def test_mismatched_camera_info_and_bad_flags(
 def test_the_bag_writer_refuses_an_existing_path(tmp_path: Path) -> None:
     target = tmp_path / "x.mcap"
     target.write_bytes(b"")
-    with pytest.raises(BagError.__mro__[1], match="exists already"):
+    with pytest.raises(ConfigError, match="exists already"):
         BagWriter(target)
-    shutil.rmtree(tmp_path, ignore_errors=True)
 
 
 def test_rerun_s_mcap_loader_reads_an_exported_episode(tmp_path: Path) -> None:
