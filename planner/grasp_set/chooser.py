@@ -22,6 +22,7 @@ import numpy as np
 from perception import GraspFrame, PerceptionResult
 from planner.grasp_pose import grasp_tcp_pose
 from planner.grasp_set.edges import BoardEdges
+from planner.grasp_set.hand import HandZone, hand_length_m
 from planner.grasp_set.members import GraspMember, members_of
 from planner.grasp_set.search import GraspSetSearch, MemberScore
 from planner.gripper import SELF_TIP_M
@@ -78,6 +79,7 @@ class GraspChooser:
         self._history: collections.deque[tuple[float, GraspMember, GraspFrame, float]] = (
             collections.deque()
         )
+        self._zones: collections.deque[tuple[float, HandZone]] = collections.deque()
 
     def reset(self) -> None:
         """Forget the choice and every member given up on."""
@@ -85,6 +87,7 @@ class GraspChooser:
         self.edges, self.scores = None, []
         self.no_pinch = False
         self._history.clear()
+        self._zones.clear()
 
     @property
     def member(self) -> GraspMember | None:
@@ -141,6 +144,7 @@ class GraspChooser:
             result.aoi_points,
             gs.min_insertion_depth_m,
             gs,
+            _tracked_hand(result),
         )
         return edges if edges.uv.shape[0] >= gs.min_board_points else None
 
@@ -246,6 +250,8 @@ class GraspChooser:
         edges = self.edges_of(result, tcp_p, tcp_r)
         if edges is None:
             return None
+        if edges.hand_zone is not None:
+            edges.hand_zone = self._zone_union(edges.hand_zone, t)
         assert result.grasp is not None
         self.search.hand = result.hand_sphere
         if ch.excluded_at is not None and (
@@ -269,6 +275,26 @@ class GraspChooser:
         if frame is None:
             self.no_pinch = all(edges.frame(m) is None for m in self.members)
         return self._outermost(ch.member, frame, t)
+
+    def _zone_union(self, zone: HandZone, t: float) -> HandZone:
+        """The hidden fingers' zone of the last :data:`HAND_ZONE_WINDOW_S`, each frame's in
+        its own plane coordinates (their origin, perception's grasp point, lies on the board's
+        far edge: the board's frame, not the world's, which the hand sways in): the union of
+        their rectangles. The thumb's tip, from which a frame's zone is found, is seen from
+        frame to frame some centimetres apart (``pinch`` seed 2: 22-49 mm in from the far
+        edge), and the fingers do not move on the board."""
+        hist = self._zones
+        hist.append((t, zone))
+        while hist and hist[0][0] < t - HAND_ZONE_WINDOW_S:
+            hist.popleft()
+        zs = [z for _, z in hist]
+        return HandZone(
+            min(z.u_lo for z in zs),
+            max(z.u_hi for z in zs),
+            min(z.v_lo for z in zs),
+            max(z.v_hi for z in zs),
+            any(z.thumb_seen for z in zs),
+        )
 
     def _outermost(
         self, member: GraspMember, frame: GraspFrame | None, t: float
@@ -342,6 +368,20 @@ class GraspChooser:
             return None
         return self.edges.frame(ch.member)
 
+
+def _tracked_hand(result: PerceptionResult) -> tuple[np.ndarray, float] | None:
+    """(palm centre (3,) [m], hand length [m]) of the skeleton perception used, or None."""
+    skel = result.skeleton
+    if skel is None:
+        return None
+    hand, elbow = np.asarray(skel.hand, float), np.asarray(skel.elbow, float)
+    if not (np.all(np.isfinite(hand)) and np.all(np.isfinite(elbow))):
+        return None
+    return hand, hand_length_m(elbow, hand)
+
+
+HAND_ZONE_WINDOW_S = 1.0
+"""The hidden fingers' zone is the union of the last second's (``GraspChooser._zone_union``)."""
 
 OBSTACLE_NOISE_SIGMAS = 3.0
 """Points off the board's plane by fewer depth-noise deviations than this may be the board's

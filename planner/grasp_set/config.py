@@ -35,6 +35,12 @@ _RANGES: dict[str, Range] = {
     "obstacle_margin_m": Range(0.0, 0.1),
     "obstacle_depth_margin_m": Range(0.0, 0.1),
     "obstacle_min_points": Range(1, 1_000, integer=True),
+    "hand_pinch_line": Range(0.0, 1.0),
+    "hand_finger_beyond_thumb": Range(0.0, 1.0),
+    "hand_breadth": Range(0.0, 1.0),
+    "hand_zone_margin_m": Range(0.0, 0.1),
+    "hand_zone_seen_margin_m": Range(0.0, 0.1),
+    "hand_zone_depth_margin_m": Range(0.0, 0.1),
     "ik_pre_iterations": Range(0, 1_000, integer=True),
     "ik_grasp_iterations": Range(0, 1_000, integer=True),
     "ik_branch_check_iterations": Range(0, 1_000, integer=True),
@@ -58,7 +64,7 @@ _RANGES: dict[str, Range] = {
     "w_shallow": Range(0.0, 1e6),
 }
 
-_BOOLS = ("enabled", "flip", "wrist_branch")
+_BOOLS = ("enabled", "flip", "wrist_branch", "hand_zone")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -161,6 +167,28 @@ class GraspSetConfig:
             pad caught a finger seen 5.4 cm in from the edge.
         obstacle_min_points: ...this many of them (a few stray returns are not a finger) make
             the member no pinch.
+        hand_zone: the person's fingers the camera cannot see (under the board) are bounded by
+            a hand model about the tracked hand (:mod:`planner.grasp_set.hand`): a member whose
+            closed pads' footprint overlaps that zone is no pinch there (a shallower one may
+            be). Off: only the fingers seen are an obstacle.
+        hand_pinch_line: the pinch line lies this many hand lengths past the tracked palm
+            centre, when the thumb is not seen (0.365: :mod:`planner.grasp_set.hand`)...
+        hand_finger_beyond_thumb: ...and the hidden fingers reach this many hand lengths past
+            the tip of the thumb on it (0: the index's pad lies under the thumb's, as in the
+            default person's hand; the curled distal phalanges of the ``people`` hand model
+            reach 0.10 past it, 2-3 cm below the board: at 0.10 every small board held deep
+            is out (``pinch`` 0 of 10, ``boards`` 9 of 10 against 10 of 10 at 0, seeds
+            1000-1009, all waiting with no pinch; at 0.05 ``boards`` 9 of 10 and ``pinch`` 1
+            of 10); :mod:`planner.grasp_set.hand` has the anthropometry)...
+        hand_breadth: ...over the hand's breadth, in hand lengths (0.45)...
+        hand_zone_margin_m: ...grown by this on every side when only the tracked hand places
+            it (the filtered tracker's error at the hand) [m]...
+        hand_zone_seen_margin_m: ...or by this when the thumb the camera sees places it: its
+            tip's depth noise, and the hand's jump as the person lets go (the thumb moved 7 mm
+            toward the pads in one cycle in ``pinch`` seed 1001) [m]...
+        hand_zone_depth_margin_m: ...and the pads' footprint grown by this inward: the
+            straight-in ends up to ~6 mm deeper than planned relative to a hand that moves
+            (``obstacle_depth_margin_m``) [m].
         ik_pre_iterations: iterations of the short damped-least-squares IK that scores
             members, from the current pose to the pre-grasp.
         ik_grasp_iterations: its iterations from there, straight in to the grasp.
@@ -219,6 +247,13 @@ class GraspSetConfig:
     obstacle_margin_m: float = 0.005
     obstacle_depth_margin_m: float = 0.015
     obstacle_min_points: int = 5
+    hand_zone: bool = True
+    hand_pinch_line: float = 0.365
+    hand_finger_beyond_thumb: float = 0.0
+    hand_breadth: float = 0.45
+    hand_zone_margin_m: float = 0.015
+    hand_zone_seen_margin_m: float = 0.008
+    hand_zone_depth_margin_m: float = 0.006
     ik_pre_iterations: int = 12
     ik_grasp_iterations: int = 6
     ik_branch_check_iterations: int = 36

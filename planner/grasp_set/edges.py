@@ -18,6 +18,7 @@ import numpy as np
 from perception import GraspFrame
 from planner.grasp_set import _edges_kernels as _k
 from planner.grasp_set.config import GraspSetConfig
+from planner.grasp_set.hand import HandZone, hidden_finger_zone, rectangles_overlap
 from planner.grasp_set.members import GraspMember
 from planner.gripper import PAD_CLOSED_REACH_M, SELF_LENGTH_M, SELF_RADIUS_M
 
@@ -45,6 +46,7 @@ class BoardEdges:
         obstacles: np.ndarray | None = None,
         shallow_depth_m: float | None = None,
         config: GraspSetConfig = _DEFAULT,
+        hand: tuple[np.ndarray, float] | None = None,
     ) -> None:
         """``points`` (M, 3) board points [m]; ``edge_depth_m`` [m]: how far in from its
         outermost point the edge facing a direction counts (the insertion depth);
@@ -56,7 +58,10 @@ class BoardEdges:
         board plane, is no pinch (the person's fingers on the board; see :meth:`frame`);
         ``shallow_depth_m`` [m]: a shallower insertion whose closed pads may clear them
         (:meth:`depth_cap`); ``config``: the obstacle and edge tuning (``min_board_points``,
-        ``obstacle_*``, ...; the rest of it is not read here)."""
+        ``obstacle_*``, ``hand_*``, ...; the rest of it is not read here); ``hand``: (the
+        tracked palm centre (3,) [m], the hand's length [m]): with ``config.hand_zone`` the
+        hidden fingers' zone about it (:mod:`planner.grasp_set.hand`) is out for the pads
+        too."""
         self.config = config
         rot = np.asarray(grasp.rotation, dtype=float)
         self.origin = np.asarray(grasp.position, dtype=float)
@@ -99,10 +104,37 @@ class BoardEdges:
                 config.obstacle_min_height_m,
                 config.obstacle_max_height_m,
             )
+        self.hand_zone: HandZone | None = None
+        if hand is not None and config.hand_zone:
+            self.hand_zone = hidden_finger_zone(
+                self.origin,
+                self.y0,
+                self.z0,
+                hand[0],
+                hand[1],
+                self.obstacle_uvh,
+                pinch_line=config.hand_pinch_line,
+                finger_beyond_thumb=config.hand_finger_beyond_thumb,
+                breadth=config.hand_breadth,
+                margin_m=config.hand_zone_margin_m,
+                seen_margin_m=config.hand_zone_seen_margin_m,
+                min_thumb_points=config.obstacle_min_points,
+            )
 
     def _between(self, angle: float, u_c: float, edge_v: float, depth: float) -> bool:
-        """Obstacle points where the pads of a pinch ``depth`` past the edge close."""
+        """Obstacle points, or the hidden fingers' zone, where the pads of a pinch ``depth``
+        past the edge close."""
         cfg = self.config
+        if self.hand_zone is not None and rectangles_overlap(
+            self.hand_zone,
+            angle,
+            u_c,
+            edge_v,
+            self.pad_half_width_m,
+            depth + PAD_CLOSED_REACH_M + cfg.hand_zone_depth_margin_m,
+            0.0,
+        ):
+            return True
         return self.obstacle_uvh.shape[0] >= cfg.obstacle_min_points and _k.between_pads(
             self.obstacle_uvh,
             angle,

@@ -13,7 +13,10 @@ from perception import Capsule, GraspFrame, PerceptionResult, Skeleton, Sphere, 
 from planner import Command, ControllerConfig, HandoffController
 
 ELBOW_TO_HAND_M = 0.29
-HAND_TO_EDGE_M = 0.108
+# The tracked palm centre to the far edge of the default 100 mm board: the pinch 54 mm past the
+# palm centre (models/jarvis_human), the board's near edge 15 mm back from it (grip_overlap_m).
+# The grasp set's hand model puts the hidden fingers 0.365 hand lengths past the palm centre.
+HAND_TO_EDGE_M = 0.139
 NOMINAL_GRASP = np.array([0.60, 0.06, 1.10])
 NOMINAL_Z = np.array([-0.94, -0.34, 0.0]) / np.linalg.norm([-0.94, -0.34, 0.0])
 

@@ -23,7 +23,10 @@ from tests.planner.handoff_sim import ELBOW_TO_HAND_M, NOMINAL_GRASP, grasp_rota
 Z = np.array([-1.0, 0.0, 0.0])  # grasp z: from the board toward the robot (world -x)
 BOARD_LENGTH_M = 0.10
 BOARD_WIDTH_M = 0.08
-HAND_TO_EDGE_M = 0.108
+# The tracked palm centre to the far edge of the default 100 mm board: the pinch 54 mm past the
+# palm centre (models/jarvis_human), the board's near edge 15 mm back from it (grip_overlap_m).
+# The grasp set's hand model puts the hidden fingers 0.365 hand lengths past the palm centre.
+HAND_TO_EDGE_M = 0.139
 FAR = HAND_WITHDRAW_FACTOR * ControllerConfig().withdraw_distance_m
 
 
