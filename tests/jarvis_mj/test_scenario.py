@@ -39,6 +39,8 @@ REQUIRED = {
     "cameras",
     "low_offer",
     "drift_approach",
+    "sensors",
+    "pinch",
 }
 
 
