@@ -380,6 +380,9 @@ class ScenarioSummary(SuccessSummary):
     ik_p99_ms: float | None
     left_handed: tuple[int, int] = (0, 0)
     """(successes, episodes) of the left-handed people among them."""
+    peak_contact_force_n: float | None = None
+    """The largest robot-human contact force of any episode [N] (0 when none touched; None
+    when no record has the figure)."""
     timeout_waits: dict[str, int] = dataclasses.field(default_factory=dict)
     """Of the episodes that timed out in WAIT, how many by why the robot waited longest
     (their records' ``wait_s``)."""
@@ -452,9 +455,18 @@ def summarize(records: list[dict[str, Any]], group_by: str | None = None) -> lis
                 back_offs=summed_counts(rs, "back_offs"),
                 left_handed=(sum(1 for r in lefts if r.get("success")), len(lefts)),
                 timeout_waits=dict(sorted(waits.items(), key=lambda kv: (-kv[1], kv[0]))),
+                peak_contact_force_n=_peak_force(rs),
             )
         )
     return out
+
+
+def _peak_force(records: list[dict[str, Any]]) -> float | None:
+    """The largest ``peak_contact_force_n`` of ``records`` [N]: 0 for records that have the key
+    with no contact (None), None when none has the key (older records)."""
+    if not any("peak_contact_force_n" in r for r in records):
+        return None
+    return max(float(r.get("peak_contact_force_n") or 0.0) for r in records)
 
 
 def _f(v: float | None, fmt: str) -> str:
@@ -466,9 +478,10 @@ def format_table(summaries: list[ScenarioSummary]) -> str:
     lefties = any(s.left_handed[1] for s in summaries)
     head = (
         "| scenario | n | success | 95% CI | failures | back-offs | time to handover [s] | "
-        "worst clearance [mm] | perception p50/p99 [ms] | IK p50/p99 [ms] |"
+        "worst clearance [mm] | peak contact force [N] | perception p50/p99 [ms] | "
+        "IK p50/p99 [ms] |"
         + (" left-handed success |" if lefties else "")
-        + "\n|---|---:|---:|---|---|---|---:|---:|---:|---:|"
+        + "\n|---|---:|---:|---|---|---|---:|---:|---:|---:|---:|"
         + ("---:|" if lefties else "")
         + "\n"
     )
@@ -484,6 +497,7 @@ def format_table(summaries: list[ScenarioSummary]) -> str:
             f"| {s.scenario} | {s.n} | {100 * s.rate:.0f}% | "
             f"{100 * s.ci95[0]:.0f}-{100 * s.ci95[1]:.0f}% | {fails} | {backs} | "
             f"{_f(s.mean_time_to_handover_s, '.2f')} | {_f(clear, '.0f')} | "
+            f"{_f(s.peak_contact_force_n, '.0f')} | "
             f"{_f(s.perception_p50_ms, '.2f')}/{_f(s.perception_p99_ms, '.2f')} | "
             f"{_f(s.ik_p50_ms, '.2f')}/{_f(s.ik_p99_ms, '.2f')} |{left}"
         )
