@@ -368,6 +368,7 @@ class HandoffController:
             # hand (and the board's points, which are kept) still tell a withdrawal.
             self._member_in_use = True
             target = machine.target
+            self._check_fingers(result, tcp_p, tcp_r, t)
             if machine.phase is Phase.APPROACH and target.position is not None:
                 assert target.rotation is not None
                 # Latched on the way to the pre-grasp: perception still sees the board (the
@@ -425,6 +426,25 @@ class HandoffController:
         if frame is None:
             return result
         return dataclasses.replace(result, grasp=frame)
+
+    def _check_fingers(
+        self, result: PerceptionResult, tcp_p: np.ndarray, tcp_r: np.ndarray, t: float
+    ) -> None:
+        """Whether the latched grasp's closed pads reach the person's hidden fingers on this
+        frame (the grasp set's hand model): the machine's ``fingers_blocked_since``."""
+        chooser, machine = self.grasp_set, self.machine
+        target = machine.target
+        if chooser is None or target.position is None or target.rotation is None:
+            return
+        blocked = chooser.zone_blocks(
+            result, tcp_p, tcp_r, GraspFrame(target.position, target.rotation), t
+        )
+        if blocked is None:
+            return  # not known this frame: as it was
+        if not blocked:
+            machine.fingers_blocked_since = None
+        elif machine.fingers_blocked_since is None:
+            machine.fingers_blocked_since = t
 
     def _update_obstacles(self, result: PerceptionResult | None, t: float) -> None:
         """The perceived forearm capsule and hand sphere into the planning model; parked after

@@ -179,6 +179,9 @@ class HandoffMachine:
         self.waypoint: np.ndarray | None = None  # BACK_OFF's first goal: out along grasp +z
         self.opening = False  # BACK_OFF waits for the gripper to open before moving
         self._best_err, self._best_t = math.inf, 0.0
+        # Since when the grasp's closed pads would reach the hidden fingers (the controller
+        # sets it each cycle from the grasp set; None: clear, or not known).
+        self.fingers_blocked_since: float | None = None
 
     # --- perception -----------------------------------------------------------------------
 
@@ -469,6 +472,13 @@ class HandoffMachine:
         still reaching (or reaching again) is not chased with the fingers open at the board."""
         return self.board_speed_m_s() > self.config.grasp_max_offer_speed_m_s
 
+    def guard_fingers_in_the_way(self, k: Cycle) -> bool:
+        """The grasp's closed pads would reach the person's hidden fingers (the grasp set's
+        hand model, :mod:`planner.grasp_set.hand`, on the latest frames) and have done so for
+        ``FINGERS_PERSIST_S``: the straight-in stops short and backs off."""
+        since = self.fingers_blocked_since
+        return since is not None and k.t - since >= FINGERS_PERSIST_S
+
     def guard_at_grasp(self, k: Cycle) -> bool:
         """The TCP is within the grasp tolerances of the grasp pose."""
         return self.reached(k, tight=True)
@@ -627,6 +637,7 @@ class HandoffMachine:
 
     def enter_grasp(self, k: Cycle) -> None:
         self._latch()
+        self.fingers_blocked_since = None
 
     def enter_retreat(self, k: Cycle) -> None:
         self.goal_p = np.array(self.config.hold_position_m)
@@ -674,6 +685,10 @@ class HandoffMachine:
             self.target.position = np.array(frame.position, dtype=float)
             self.target.rotation = np.array(frame.rotation, dtype=float)
 
+
+# The hidden fingers' zone must overlap the grasp this long before the straight-in gives up
+# (a frame or two of a thumb seen too far out is not enough) [s].
+FINGERS_PERSIST_S = 0.15
 
 # Phases in which the fingers are at the board, and in which the gripper is closed.
 CONTACT_PHASES = (Phase.GRASP, Phase.CLOSE, Phase.RELEASE_WAIT)

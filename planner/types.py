@@ -36,6 +36,7 @@ class Reason(enum.StrEnum):
     OTHER_GRASP = "other_grasp"  # stalled: another member of the grasp set is tried
     HAND_MOVING = "hand_moving"  # the hand moves too fast to be grasped (still reaching)
     WITHDRAWN = "withdrawn"  # the board (or the hand) moved away from where it was latched
+    FINGERS_IN_THE_WAY = "fingers_in_the_way"  # the pads would close on the hidden fingers
     AT_GRASP = "at_grasp"  # the TCP reached the grasp pose
     MISSED = "missed"  # the fingers closed on nothing (driver past gripper_empty_rad)
     GRIPPER_CLOSED = "gripper_closed"  # the driver stopped on the board

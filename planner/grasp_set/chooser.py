@@ -22,10 +22,10 @@ import numpy as np
 from perception import GraspFrame, PerceptionResult
 from planner.grasp_pose import grasp_tcp_pose
 from planner.grasp_set.edges import BoardEdges
-from planner.grasp_set.hand import HandZone, hand_length_m
+from planner.grasp_set.hand import HandZone, frame_overlaps, hand_length_m
 from planner.grasp_set.members import GraspMember, members_of
 from planner.grasp_set.search import GraspSetSearch, MemberScore
-from planner.gripper import SELF_TIP_M
+from planner.gripper import PAD_CLOSED_REACH_M, SELF_TIP_M
 from planner.rotations import angle_between
 
 if TYPE_CHECKING:
@@ -79,7 +79,14 @@ class GraspChooser:
         self._history: collections.deque[tuple[float, GraspMember, GraspFrame, float]] = (
             collections.deque()
         )
-        self._zones: collections.deque[tuple[float, HandZone]] = collections.deque()
+        # (t, (far-bound point, lateral bounds' points, tracked hand)), world [m]
+        self._zones: collections.deque[
+            tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+        ] = collections.deque()
+        self._zone_cap: float | None = None  # the hidden fingers leave room only this deep
+        self._zone_blocked_cycles = 0  # approach cycles the zone has overlapped the member
+        self._zone_fallback = False  # the member was chosen past a blocked one, this scoring
+        self.zone_blocked_count = 0  # members given up for the hidden fingers
 
     def reset(self) -> None:
         """Forget the choice and every member given up on."""
@@ -88,6 +95,9 @@ class GraspChooser:
         self.no_pinch = False
         self._history.clear()
         self._zones.clear()
+        self._zone_cap = None
+        self._zone_blocked_cycles = 0
+        self._zone_fallback = False
 
     @property
     def member(self) -> GraspMember | None:
@@ -104,11 +114,12 @@ class GraspChooser:
     @property
     def insertion_depth_m(self) -> float:
         """How far past the edge the TCP goes for the chosen member [m]: its last scoring's
-        (``MemberScore.insertion_depth_m``), the config's ``insertion_depth_m`` before any."""
-        s = self.chosen_score
-        if s is not None and math.isfinite(s.insertion_depth_m):
-            return s.insertion_depth_m
-        return self.config.insertion_depth_m
+        (``MemberScore.insertion_depth_m``), the config's ``insertion_depth_m`` before any;
+        no deeper than the hidden fingers leave room for (``_clear_of_fingers``)."""
+        depth = self._scored_depth()
+        if self._zone_cap is not None:
+            depth = min(depth, self._zone_cap)
+        return depth
 
     def edges_of(
         self,
@@ -216,6 +227,8 @@ class GraspChooser:
             return  # nothing better known: keep the current member
         best = scores[0]
         current = next((s for s in scores if s.member == ch.member), None)
+        if self._zone_fallback:
+            current, self._zone_fallback = None, False  # the fallback holds only till now
         if (
             current is None
             or not math.isfinite(current.cost)
@@ -250,8 +263,9 @@ class GraspChooser:
         edges = self.edges_of(result, tcp_p, tcp_r)
         if edges is None:
             return None
+        zone = None
         if edges.hand_zone is not None:
-            edges.hand_zone = self._zone_union(edges.hand_zone, t)
+            zone = edges.hand_zone = self._zone_over_frames(edges.hand_zone, edges, t)
         assert result.grasp is not None
         self.search.hand = result.hand_sphere
         if ch.excluded_at is not None and (
@@ -274,27 +288,139 @@ class GraspChooser:
         frame = edges.frame(ch.member)
         if frame is None:
             self.no_pinch = all(edges.frame(m) is None for m in self.members)
-        return self._outermost(ch.member, frame, t)
+        final = self._outermost(ch.member, frame, t)
+        if final is None or zone is None:
+            return final
+        if not rescore:
+            # During the approach the member stands (its depth cap too) unless the zone has
+            # overlapped it for ZONE_PERSIST_CYCLES: a zone that flickers over one frame's
+            # thumb would break the approach off for a lost offer.
+            if not self._overlaps(zone, edges, final, self.insertion_depth_m):
+                self._zone_blocked_cycles = 0
+                return final
+            self._zone_blocked_cycles += 1
+            if self._zone_blocked_cycles < ZONE_PERSIST_CYCLES:
+                return final
+        self._zone_blocked_cycles = 0
+        return self._clear_of_fingers(final, zone, edges)
 
-    def _zone_union(self, zone: HandZone, t: float) -> HandZone:
-        """The hidden fingers' zone of the last :data:`HAND_ZONE_WINDOW_S`, each frame's in
-        its own plane coordinates (their origin, perception's grasp point, lies on the board's
-        far edge: the board's frame, not the world's, which the hand sways in): the union of
-        their rectangles. The thumb's tip, from which a frame's zone is found, is seen from
-        frame to frame some centimetres apart (``pinch`` seed 2: 22-49 mm in from the far
-        edge), and the fingers do not move on the board."""
+    def _overlaps(self, zone: HandZone, edges: BoardEdges, frame: GraspFrame, depth: float) -> bool:
+        """The closed pads of a grasp at ``frame``, ``depth`` past the edge, reach ``zone``."""
+        gs = self.config.grasp_set
+        return frame_overlaps(
+            zone,
+            edges.origin,
+            edges.y0,
+            edges.z0,
+            frame.position,
+            frame.rotation[:, 2],
+            gs.pad_half_width_m,
+            depth + PAD_CLOSED_REACH_M + gs.hand_zone_depth_margin_m,
+        )
+
+    def zone_blocks(
+        self,
+        result: PerceptionResult,
+        tcp_p: np.ndarray,
+        tcp_r: np.ndarray,
+        frame: GraspFrame,
+        t: float,
+    ) -> bool | None:
+        """Whether the closed pads of the grasp ``frame`` (the latched target, at the chosen
+        member's insertion depth) reach the hidden fingers' zone of this frame and the last
+        :data:`HAND_ZONE_WINDOW_S`; None when this frame gives no zone (no board, no
+        skeleton, the model off)."""
+        edges = self.edges_of(result, tcp_p, tcp_r)
+        if edges is None or edges.hand_zone is None:
+            return None
+        zone = self._zone_over_frames(edges.hand_zone, edges, t)
+        if zone is None:
+            return None
+        return self._overlaps(zone, edges, frame, self.insertion_depth_m)
+
+    def _clear_of_fingers(
+        self, frame: GraspFrame, zone: HandZone, edges: BoardEdges
+    ) -> GraspFrame | None:
+        """``frame`` if the chosen member's closed pads clear the hidden fingers' ``zone``
+        there (at its insertion depth, else at ``grasp_set.min_insertion_depth_m``, which it is
+        then capped to); else the next member of the last scoring (cheapest first, those out
+        and those given up skipped) whose pads clear it on this frame becomes the choice, until
+        the next scoring (:meth:`_search` does not hold it by hysteresis); None, with
+        :attr:`no_pinch`, when none does. No member is given up for it: the zone of a frame
+        or two of a board still on its way in does not rule a member out for the offer."""
+        gs, ch = self.config.grasp_set, self._choice
+        self._zone_cap = None
+        shallow = gs.min_insertion_depth_m
+
+        def depth_clear(f: GraspFrame, depth: float) -> float | None:
+            if not self._overlaps(zone, edges, f, depth):
+                return depth
+            if shallow < depth and not self._overlaps(zone, edges, f, shallow):
+                return shallow
+            return None
+
+        d = depth_clear(frame, self._scored_depth())
+        if d is not None:
+            self._zone_cap = d if d < self._scored_depth() else None
+            return frame
+        self.zone_blocked_count += 1
+        for score in ch.ranking:
+            m = score.member
+            if score.excluded or m == ch.member or m in ch.excluded:
+                continue
+            f = edges.frame(m)
+            if f is None:
+                continue
+            full = (
+                score.insertion_depth_m
+                if math.isfinite(score.insertion_depth_m)
+                else self.config.insertion_depth_m
+            )
+            d = depth_clear(f, full)
+            if d is None:
+                continue
+            ch.member, ch.cost = m, score.cost
+            self._zone_fallback = True
+            self._history.clear()
+            self._zone_cap = d if d < full else None
+            return f
+        self.no_pinch = True
+        return None
+
+    def _scored_depth(self) -> float:
+        s = self.chosen_score
+        if s is not None and math.isfinite(s.insertion_depth_m):
+            return s.insertion_depth_m
+        return self.config.insertion_depth_m
+
+    def _zone_over_frames(self, zone: HandZone, edges: BoardEdges, t: float) -> HandZone | None:
+        """The hidden fingers' zone over the last :data:`HAND_ZONE_WINDOW_S`, in this frame's
+        plane coordinates (``edges``'): each frame's bounds as world points, each bound at its
+        :data:`HAND_ZONE_QUANTILE` toward the wider side. The thumb's tip, from which a frame's
+        zone is found, is seen centimetres apart from frame to frame (``pinch`` seed 0: 29-52
+        mm from the board's near edge, 10th-90th percentile; the fingers there reach 37 mm);
+        neither the tracked hand (1.5 cm of jitter in ``pinch``) nor perception's grasp point
+        (which moves along the board's edge as the segmentation loses its far part,
+        ``noisy_depth``) is steadier than the world over half a second of a swaying hand.
+        None while the tracked hand has moved more than :data:`HAND_STILL_M` from its mean in
+        the window (the person still reaching: the frames' zones lie along the reach)."""
+        o, y0, z0 = edges.origin, edges.y0, edges.z0
+        u_mid = 0.5 * (zone.u_lo + zone.u_hi)
+        far = o + zone.v_hi * z0 + u_mid * y0
+        lo, hi = o + zone.u_lo * y0, o + zone.u_hi * y0
+        hand = o + zone.u_hand * y0 + zone.v_hand * z0
         hist = self._zones
-        hist.append((t, zone))
+        hist.append((t, (far, lo, hi, hand)))
         while hist and hist[0][0] < t - HAND_ZONE_WINDOW_S:
             hist.popleft()
-        zs = [z for _, z in hist]
-        return HandZone(
-            min(z.u_lo for z in zs),
-            max(z.u_hi for z in zs),
-            min(z.v_lo for z in zs),
-            max(z.v_hi for z in zs),
-            any(z.thumb_seen for z in zs),
-        )
+        hands = np.array([w[3] for _, w in hist])
+        if float(np.max(np.linalg.norm(hands - hands.mean(axis=0), axis=1))) > HAND_STILL_M:
+            return None  # still reaching: no offer is approached now, nor its zone known
+        q = HAND_ZONE_QUANTILE
+        v_hi = float(np.quantile([float((w[0] - o) @ z0) for _, w in hist], q))
+        u_lo = float(np.quantile([float((w[1] - o) @ y0) for _, w in hist], 1.0 - q))
+        u_hi = float(np.quantile([float((w[2] - o) @ y0) for _, w in hist], q))
+        return HandZone(u_lo, u_hi, zone.v_lo, v_hi, zone.thumb_seen, zone.u_hand, zone.v_hand)
 
     def _outermost(
         self, member: GraspMember, frame: GraspFrame | None, t: float
@@ -380,8 +506,19 @@ def _tracked_hand(result: PerceptionResult) -> tuple[np.ndarray, float] | None:
     return hand, hand_length_m(elbow, hand)
 
 
-HAND_ZONE_WINDOW_S = 1.0
-"""The hidden fingers' zone is the union of the last second's (``GraspChooser._zone_union``)."""
+HAND_ZONE_WINDOW_S = 0.5
+"""The hidden fingers' zone is taken over the last half second's frames (a swaying hand
+moves the board up to 2 cm in it)
+(``GraspChooser._zone_over_frames``)..."""
+HAND_ZONE_QUANTILE = 0.75
+"""...each bound at this quantile of the frames' toward the wider side."""
+HAND_STILL_M = 0.03
+"""The zone is known once the tracked hand stays within this of its mean over the window (a
+swaying hand moves up to 2 cm in it; a reach 25-60 cm)."""
+ZONE_PERSIST_CYCLES = 5
+"""During the approach the chosen member is given up for the hidden fingers only once the
+zone has overlapped it this many cycles in a row (a sixth of a second at 30 Hz)."""
+
 
 OBSTACLE_NOISE_SIGMAS = 3.0
 """Points off the board's plane by fewer depth-noise deviations than this may be the board's

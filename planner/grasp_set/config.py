@@ -183,12 +183,15 @@ class GraspSetConfig:
         hand_breadth: ...over the hand's breadth, in hand lengths (0.45)...
         hand_zone_margin_m: ...grown by this on every side when only the tracked hand places
             it (the filtered tracker's error at the hand) [m]...
-        hand_zone_seen_margin_m: ...or by this when the thumb the camera sees places it: its
-            tip's depth noise, and the hand's jump as the person lets go (the thumb moved 7 mm
-            toward the pads in one cycle in ``pinch`` seed 1001) [m]...
-        hand_zone_depth_margin_m: ...and the pads' footprint grown by this inward: the
-            straight-in ends up to ~6 mm deeper than planned relative to a hand that moves
-            (``obstacle_depth_margin_m``) [m].
+        hand_zone_seen_margin_m: ...or by this when the thumb the camera sees places it (the
+            tip of a dense cluster of its points: a pixel or two, 2-3 mm at 1.3 m) [m]...
+        hand_zone_depth_margin_m: ...and the pads' footprint grown by this inward (the
+            straight-in's tolerance at the grasp) [m]. 5 + 3 mm: a 64-66 mm board held at the
+            default 15 mm (``boards`` seeds 5000 and 5009, ``steep`` 5002), whose closed pads
+            clear the fingers by 10 mm, is pinched; with 8 + 6 mm it was left waiting (so
+            were 2 of 10 ``boards`` seeds). A hand that springs as the person lets go (the
+            swaying hand's targets have moved while the robot held the board: ``pinch`` seed
+            28, the thumb through the lower pad at 510 N) is not bounded by any margin.
         ik_pre_iterations: iterations of the short damped-least-squares IK that scores
             members, from the current pose to the pre-grasp.
         ik_grasp_iterations: its iterations from there, straight in to the grasp.
@@ -252,8 +255,8 @@ class GraspSetConfig:
     hand_finger_beyond_thumb: float = 0.0
     hand_breadth: float = 0.45
     hand_zone_margin_m: float = 0.015
-    hand_zone_seen_margin_m: float = 0.008
-    hand_zone_depth_margin_m: float = 0.006
+    hand_zone_seen_margin_m: float = 0.005
+    hand_zone_depth_margin_m: float = 0.003
     ik_pre_iterations: int = 12
     ik_grasp_iterations: int = 6
     ik_branch_check_iterations: int = 36

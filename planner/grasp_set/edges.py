@@ -18,7 +18,7 @@ import numpy as np
 from perception import GraspFrame
 from planner.grasp_set import _edges_kernels as _k
 from planner.grasp_set.config import GraspSetConfig
-from planner.grasp_set.hand import HandZone, hidden_finger_zone, rectangles_overlap
+from planner.grasp_set.hand import HandZone, hidden_finger_zone
 from planner.grasp_set.members import GraspMember
 from planner.gripper import PAD_CLOSED_REACH_M, SELF_LENGTH_M, SELF_RADIUS_M
 
@@ -59,9 +59,10 @@ class BoardEdges:
         ``shallow_depth_m`` [m]: a shallower insertion whose closed pads may clear them
         (:meth:`depth_cap`); ``config``: the obstacle and edge tuning (``min_board_points``,
         ``obstacle_*``, ``hand_*``, ...; the rest of it is not read here); ``hand``: (the
-        tracked palm centre (3,) [m], the hand's length [m]): with ``config.hand_zone`` the
-        hidden fingers' zone about it (:mod:`planner.grasp_set.hand`) is out for the pads
-        too."""
+        tracked palm centre (3,) [m], the hand's length [m]): with ``config.hand_zone`` this
+        frame's zone of the hidden fingers about it (:attr:`hand_zone`,
+        :mod:`planner.grasp_set.hand`; the chooser keeps it over frames and checks its offer
+        against it)."""
         self.config = config
         rot = np.asarray(grasp.rotation, dtype=float)
         self.origin = np.asarray(grasp.position, dtype=float)
@@ -122,19 +123,8 @@ class BoardEdges:
             )
 
     def _between(self, angle: float, u_c: float, edge_v: float, depth: float) -> bool:
-        """Obstacle points, or the hidden fingers' zone, where the pads of a pinch ``depth``
-        past the edge close."""
+        """Obstacle points where the pads of a pinch ``depth`` past the edge close."""
         cfg = self.config
-        if self.hand_zone is not None and rectangles_overlap(
-            self.hand_zone,
-            angle,
-            u_c,
-            edge_v,
-            self.pad_half_width_m,
-            depth + PAD_CLOSED_REACH_M + cfg.hand_zone_depth_margin_m,
-            0.0,
-        ):
-            return True
         return self.obstacle_uvh.shape[0] >= cfg.obstacle_min_points and _k.between_pads(
             self.obstacle_uvh,
             angle,

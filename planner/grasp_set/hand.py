@@ -26,8 +26,11 @@ thumb's pad and its radius, 0.07, lie past that line too).
 
 The zone is a rectangle in the board plane (the coordinates of
 :class:`planner.grasp_set.BoardEdges`: ``u`` across the fingers' direction, ``v`` along it),
-of every height the open pads reach: a member whose closed pads' footprint overlaps it is no
-pinch there (:meth:`BoardEdges.frame`).
+of every height the open pads reach. The chooser (:class:`planner.grasp_set.GraspChooser`)
+keeps it over the last second relative to the tracked hand (the fingers do not move in it) and
+checks the grasp it offers, at the edge as it will be approached (the outermost of the last
+half second's: perception's segmentation may lose the board's far part on a frame): a grasp
+whose closed pads' footprint overlaps the zone is pinched shallower, or not at all.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ import numpy as np
 __all__ = [
     "FOREARM_PER_HAND",
     "HandZone",
+    "frame_overlaps",
     "hand_length_m",
     "hidden_finger_zone",
     "rectangles_overlap",
@@ -53,8 +57,11 @@ HAND_JOINT_PAST_WRIST = 0.285
 #: 1st percentile woman to well past the 99th percentile man (Pheasant & Haslegrave, *Bodyspace*,
 #: hand length 159-208 mm, 5th-95th, both sexes); outside it a tracker's bad elbow is assumed.
 HAND_LENGTH_RANGE_M = (0.12, 0.26)
-#: The thumb's tip: its points within this of the farthest one along the fingers [m].
+#: The thumb's tip: a cluster of its points this wide [m].
 THUMB_TIP_BAND_M = 0.01
+#: At most this many of the points near the hand are searched for the thumb's tip (the rest
+#: evenly skipped, farthest first).
+THUMB_MAX_POINTS = 400
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,8 @@ class HandZone:
         u_lo, u_hi, v_lo, v_hi: the rectangle [m].
         thumb_seen: the far edge came from the thumb the camera sees (else from the tracked
             hand alone).
+        u_hand, v_hand: the tracked palm centre in the same coordinates [m] (frames' zones are
+            compared relative to it: :meth:`relative_to_hand`).
     """
 
     u_lo: float
@@ -73,6 +82,24 @@ class HandZone:
     v_lo: float
     v_hi: float
     thumb_seen: bool
+    u_hand: float = 0.0
+    v_hand: float = 0.0
+
+    def shifted(self, du: float, dv: float) -> HandZone:
+        """The same zone, its coordinates' origin moved by (-du, -dv)."""
+        return HandZone(
+            self.u_lo + du,
+            self.u_hi + du,
+            self.v_lo + dv,
+            self.v_hi + dv,
+            self.thumb_seen,
+            self.u_hand + du,
+            self.v_hand + dv,
+        )
+
+    def relative_to_hand(self) -> HandZone:
+        """The zone in coordinates whose origin is the tracked palm centre."""
+        return self.shifted(-self.u_hand, -self.v_hand)
 
 
 def hand_length_m(elbow: np.ndarray, hand: np.ndarray) -> float:
@@ -118,11 +145,11 @@ def hidden_finger_zone(
         u, v = obstacle_uvh[:, 0], obstacle_uvh[:, 1]
         near = (np.abs(u - u_h) <= half_b + margin_m) & (v >= v_h) & (v <= v_h + reach)
         if np.count_nonzero(near) >= min_thumb_points:
-            # The thumb's tip: the farthest of them along the fingers (a finger seen farther
-            # out counts: the zone only grows); the fingers opposing it centre on it.
+            # The thumb's tip: the farthest of them along the fingers that is part of a
+            # thumb-sized cluster (a finger seen farther out counts: the zone only grows);
+            # the fingers opposing it centre on it.
             un, vn = u[near], v[near]
-            v_tip = float(np.max(vn))
-            u_tip = float(np.mean(un[vn >= v_tip - THUMB_TIP_BAND_M]))
+            v_tip, u_tip = _thumb_tip(un, vn, min_thumb_points)
             # The tip lies past the knuckles (the palm's distal end), however little of the
             # thumb is seen.
             v_line = max(v_tip, v_h + HAND_JOINT_PAST_WRIST * hand_length)
@@ -133,6 +160,8 @@ def hidden_finger_zone(
                 v_h - hand_length,
                 v_line + finger_beyond_thumb * hand_length + m,
                 True,
+                u_h,
+                v_h,
             )
     v_line = v_h + pinch_line * hand_length
     return HandZone(
@@ -141,7 +170,47 @@ def hidden_finger_zone(
         v_h - hand_length,
         v_line + finger_beyond_thumb * hand_length + margin_m,
         False,
+        u_h,
+        v_h,
     )
+
+
+def _thumb_tip(u: np.ndarray, v: np.ndarray, min_points: int) -> tuple[float, float]:
+    """(v, u) of the thumb's tip among points (u, v) near the hand [m]: the farthest along v
+    with ``min_points`` of them (itself included) within :data:`THUMB_TIP_BAND_M` in the plane
+    (the thumb is a solid 2 cm finger; the board's stray depth returns off its plane, some per
+    frame under heavy noise, are scattered), and the mean u of that cluster."""
+    order = np.argsort(-v)
+    if order.size > THUMB_MAX_POINTS:
+        order = order[:: math.ceil(order.size / THUMB_MAX_POINTS)]
+    uu, vv = u[order], v[order]
+    d2 = (uu[:, None] - uu[None, :]) ** 2 + (vv[:, None] - vv[None, :]) ** 2
+    close = d2 <= THUMB_TIP_BAND_M**2
+    counts = close.sum(axis=1)
+    dense = np.flatnonzero(counts >= min(min_points, order.size))
+    i = int(dense[0]) if dense.size else order.size - 1
+    return float(vv[i]), float(np.mean(uu[close[i]]))
+
+
+def frame_overlaps(
+    zone: HandZone,
+    origin: np.ndarray,
+    y0: np.ndarray,
+    z0: np.ndarray,
+    position: np.ndarray,
+    approach: np.ndarray,
+    half_width: float,
+    depth: float,
+) -> bool:
+    """The closed pads' footprint of a grasp at ``position`` (3,) [m], approach axis
+    ``approach`` (3,) (its grasp z, out of the board toward the robot), ``half_width`` either
+    side and ``depth`` inward [m], overlaps ``zone`` (in the plane coordinates of ``origin``,
+    ``y0``, ``z0``)."""
+    rel = np.asarray(position, float) - np.asarray(origin, float)
+    u, v = float(rel @ y0), float(rel @ z0)
+    angle = math.atan2(float(np.asarray(approach) @ y0), float(np.asarray(approach) @ z0))
+    c, s = math.cos(angle), math.sin(angle)
+    return rectangles_overlap(zone, angle, c * u - s * v, s * u + c * v, half_width, depth, 0.0)
 
 
 def rectangles_overlap(

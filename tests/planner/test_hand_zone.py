@@ -2,19 +2,27 @@
 
 from __future__ import annotations
 
+import collections
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from perception import GraspFrame
-from planner.grasp_set import BoardEdges, GraspMember, GraspSetConfig
-from planner.grasp_set.chooser import HAND_ZONE_WINDOW_S, GraspChooser
+from planner import Phase
+from planner.grasp_set import GraspSetConfig
+from planner.grasp_set.chooser import (
+    HAND_STILL_M,
+    HAND_ZONE_QUANTILE,
+    HAND_ZONE_WINDOW_S,
+    GraspChooser,
+)
 from planner.grasp_set.hand import (
     FOREARM_PER_HAND,
     HAND_JOINT_PAST_WRIST,
     HAND_LENGTH_RANGE_M,
     HandZone,
+    frame_overlaps,
     hand_length_m,
     hidden_finger_zone,
     rectangles_overlap,
@@ -52,13 +60,17 @@ def test_zone_from_the_seen_thumb() -> None:
     hand, hl = np.array([-0.1, 0.0, 0.05]), 0.2
     # The thumb: a row of points from the knuckles to its tip 9 cm past the palm centre, 1 cm
     # to the side; one stray point far out (past the hand's reach) is not the thumb.
-    vs = np.linspace(-0.1 + 0.06, -0.1 + 0.09, 8)
-    thumb = np.column_stack([np.full(8, 0.01), vs, np.full(8, 0.02)])
+    vs = np.linspace(-0.1 + 0.06, -0.1 + 0.09, 16)  # 2 mm apart, as pixels at 1.3 m
+    thumb = np.column_stack([np.full(16, 0.01), vs, np.full(16, 0.02)])
     stray = np.array([[0.0, 0.2, 0.02]])
     z = hidden_finger_zone(o, y0, z0, hand, hl, np.vstack([thumb, stray]), **KW)
     assert z.thumb_seen
     assert z.v_hi == pytest.approx(-0.1 + 0.09 + 0.1 * hl + 0.008)
     assert 0.5 * (z.u_lo + z.u_hi) == pytest.approx(0.01)
+    # A few stray returns farther out, not a cluster of five within 1 cm, are no thumb tip.
+    strays = np.array([[0.04, -0.1 + 0.092, 0.02], [0.045, -0.1 + 0.092, 0.03]])
+    z2 = hidden_finger_zone(o, y0, z0, hand, hl, np.vstack([thumb, strays]), **KW)
+    assert z2.v_hi == pytest.approx(z.v_hi)
     # Fewer points than min_thumb_points: the tracked hand's zone.
     few = hidden_finger_zone(o, y0, z0, hand, hl, thumb[:3], min_thumb_points=5, **KW)
     assert not few.thumb_seen
@@ -97,63 +109,116 @@ def test_rectangles_overlap_matches_sampling(angle: float) -> None:
             )
 
 
-def _board(length: float = 0.1, width: float = 0.08) -> np.ndarray:
-    """Board points in the plane z = 0, far edge at x = 0, the hand side at x = -length."""
-    xs, ys = np.meshgrid(np.linspace(-length, 0.0, 60), np.linspace(-width / 2, width / 2, 40))
-    return np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)])
+def test_frame_overlaps_in_world_coordinates() -> None:
+    o, y0, z0 = _plane()  # u along world y, v along world x
+    zone = HandZone(-0.04, 0.04, -0.2, -0.05, True)
+    straight = np.array([1.0, 0.0, 0.0])
+    # A grasp on the edge at v = 0, straight in: its footprint reaches 4.4 cm in, short of
+    # the zone's 5 cm; 6 cm reaches into it.
+    assert not frame_overlaps(zone, o, y0, z0, np.zeros(3), straight, 0.011, 0.044)
+    assert frame_overlaps(zone, o, y0, z0, np.zeros(3), straight, 0.011, 0.06)
+    # Turned 60 degrees, from the side 6 cm out: clear of it at any depth up to 6 cm.
+    side = np.array([math.cos(math.radians(60)), math.sin(math.radians(60)), 0.0])
+    at = np.array([-0.02, 0.09, 0.0])
+    assert not frame_overlaps(zone, o, y0, z0, at, side, 0.011, 0.03)
+    assert frame_overlaps(zone, o, y0, z0, at, side, 0.011, 0.09)
 
 
-def _grasp() -> GraspFrame:
-    # x = board normal (world z), z = toward the robot (world x), y = z x x.
-    rot = np.column_stack([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
-    rot[:, 1] = np.cross(rot[:, 2], rot[:, 0])
-    return GraspFrame(np.zeros(3), rot)
-
-
-def _edges(hand_x: float, cfg: GraspSetConfig, length: float = 0.1) -> BoardEdges:
-    return BoardEdges(
-        _grasp(),
-        _board(length),
-        cfg.pad_half_width_m,
-        0.02,
-        0.01,
-        None,
-        None,
-        0.012,
-        cfg,
-        (np.array([hand_x, 0.0, 0.03]), 0.18),
+def test_zones_are_compared_relative_to_the_hand() -> None:
+    z = HandZone(-0.03, 0.03, -0.2, -0.05, True, 0.01, -0.14)
+    r = z.relative_to_hand()
+    assert (r.u_lo, r.v_hi, r.u_hand, r.v_hand) == pytest.approx((-0.04, 0.09, 0.0, 0.0))
+    back = r.shifted(z.u_hand, z.v_hand)
+    assert (back.u_lo, back.u_hi, back.v_lo, back.v_hi) == pytest.approx(
+        (z.u_lo, z.u_hi, z.v_lo, z.v_hi)
     )
 
 
-def test_members_over_the_hidden_fingers_are_out_the_others_kept() -> None:
-    cfg = GraspSetConfig()
-    nominal = GraspMember(0.0, 0.0, 1)
-    # The palm centre 17 cm from the far edge: the fingers (to 0.365 hand lengths past it,
-    # 6.6 cm, plus the 1.5 cm margin) end 8.9 cm from it; the pads need 4.4 cm: a pinch.
-    assert _edges(-0.17, cfg).frame(nominal) is not None
-    # 8 cm: the zone reaches the far edge: no pinch of any member.
-    near = _edges(-0.08, cfg)
-    assert all(
-        near.frame(GraspMember(a, o, 1)) is None for a in (0.0, 0.3, -0.3) for o in (-1, 0, 1)
-    )
-    # 12 cm: the zone ends 3.9 cm from the far edge: the full depth's closed pads (2 + 1.8
-    # + 0.6 cm) reach into it, the shallow pinch's (1.2 + 1.8 + 0.6 cm) clear it.
-    mid = _edges(-0.12, cfg)
-    assert mid.frame(nominal) is not None and mid.depth_cap(nominal) == pytest.approx(0.012)
-    # Off: only seen points count.
-    off = _edges(-0.08, cfg.replace(hand_zone=False))
-    assert off.frame(nominal) is not None
+class _Plane:
+    """The plane coordinates of a BoardEdges: origin, y0 (u), z0 (v)."""
+
+    def __init__(self, origin: np.ndarray) -> None:
+        self.origin = origin
+        self.y0, self.z0 = np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])
 
 
-def test_the_chooser_keeps_the_widest_zone_of_the_last_second() -> None:
+def test_the_chooser_keeps_the_zone_of_the_last_half_second_in_the_world() -> None:
     chooser = GraspChooser.__new__(GraspChooser)
-    import collections
-
     chooser._zones = collections.deque()
-    a = HandZone(-0.03, 0.03, -0.2, -0.05, True)
-    b = HandZone(-0.02, 0.04, -0.2, -0.03, True)
-    c = HandZone(-0.02, 0.02, -0.2, -0.06, True)
-    assert chooser._zone_union(a, 0.0) == a
-    assert chooser._zone_union(b, 0.1) == HandZone(-0.03, 0.04, -0.2, -0.03, True)
-    later = chooser._zone_union(c, 0.1 + HAND_ZONE_WINDOW_S + 0.01)
-    assert later == c
+    # Five frames of the same fingers: perception's grasp point (the coordinates' origin)
+    # moving along the edge, the tracked hand jittering; one frame's thumb 4 cm too far out.
+    v_his = [-0.05, -0.051, -0.049, -0.01, -0.05]
+    out = None
+    for k, v_hi in enumerate(v_his):
+        o = np.array([0.004 * k, 0.0, 0.0])
+        jitter = 0.005 * (-1) ** k
+        # The zone in the frame's coordinates: world far bound at v_hi (world x).
+        z = HandZone(-0.03, 0.03, -0.3, v_hi - o[0], True, jitter, -0.14 - o[0])
+        out = chooser._zone_over_frames(z, _Plane(o), 0.05 * k)  # type: ignore[arg-type]
+    assert out is not None
+    # In the last frame's coordinates (origin at x = 0.016): the 75th percentile of the
+    # frames' world far bounds; the outlier does not set it.
+    assert out.v_hi + 0.016 == pytest.approx(np.quantile(v_his, HAND_ZONE_QUANTILE))
+    assert out.v_hi + 0.016 < -0.045
+    # Frames older than the window are gone.
+    late = chooser._zone_over_frames(
+        HandZone(-0.03, 0.03, -0.3, -0.08, True, 0.0, -0.14),
+        _Plane(np.zeros(3)),  # type: ignore[arg-type]
+        0.2 + HAND_ZONE_WINDOW_S + 0.01,
+    )
+    assert late is not None and late.v_hi == pytest.approx(-0.08)
+
+
+def test_no_zone_while_the_hand_is_still_reaching() -> None:
+    chooser = GraspChooser.__new__(GraspChooser)
+    chooser._zones = collections.deque()
+    out = None
+    for k in range(6):  # the hand 2 cm further each frame: a reach
+        z = HandZone(-0.03, 0.03, -0.3, -0.05, True, 0.0, -0.14 + 0.02 * k)
+        out = chooser._zone_over_frames(z, _Plane(np.zeros(3)), k / 30)  # type: ignore[arg-type]
+    assert out is None and HAND_STILL_M < 0.05
+
+
+def _run_offer(cfg_zone: bool, hand_shift_m: float) -> tuple[set[Phase], str, float]:
+    """A still offer of a flat 100 x 80 mm board whose tracked hand lies ``hand_shift_m``
+    nearer its far edge than the default person's: (phases seen in 3 s, the last wait cause,
+    the chosen member's insertion depth)."""
+    from handoff_sim import NOMINAL_Z, make_controller, offer
+    from test_grasp_set import board
+
+    from planner import ControllerConfig
+
+    gs = GraspSetConfig(hand_zone=cfg_zone)
+    # The hand sphere off: the hand model alone tells where the fingers are.
+    c = make_controller(ControllerConfig(offer_settle_s=0.0, grasp_set=gs, use_hand_sphere=False))
+    c.reset(c.ready_q)
+    grasp, pts, _ = board("rect", 0.0, 0.0)
+    res = dataclasses.replace(
+        offer(grasp=grasp.position, z=NOMINAL_Z, hand_shift=hand_shift_m * NOMINAL_Z),
+        target_points=pts,
+        aoi_points=pts,
+        hand_sphere=None,
+    )
+    q = np.r_[c.ready_q, 0.0]
+    phases, wait = set(), ""
+    for k in range(90):
+        cmd = c.step(q, res, k / 30.0)
+        q = np.r_[cmd.arm_q_target, 0.0]
+        phases.add(cmd.phase)
+        wait = cmd.wait or wait
+    assert c.grasp_set is not None
+    return phases, wait, c.grasp_set.insertion_depth_m
+
+
+def test_an_offer_whose_hidden_fingers_reach_the_pads_is_not_approached() -> None:
+    # The default person: approached at the full insertion depth.
+    phases, _, depth = _run_offer(True, 0.0)
+    assert Phase.APPROACH in phases and depth == pytest.approx(0.02)
+    # The hand 4 cm nearer the far edge (a board held deep): the fingers under the board
+    # (0.365 hand lengths past the palm centre, 1.5 cm margin) reach 3.6 cm from the edge, where
+    # even the shallow pinch's closed pads (1.2 + 1.8 + 0.6 cm) close: it waits, no pinch.
+    phases, wait, _ = _run_offer(True, 0.04)
+    assert phases == {Phase.WAIT} and wait == "grasp_set_no_pinch"
+    # Without the hand model it goes in.
+    phases, _, _ = _run_offer(False, 0.04)
+    assert Phase.APPROACH in phases
