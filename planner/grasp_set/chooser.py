@@ -86,7 +86,7 @@ class GraspChooser:
         self._zone_cap: float | None = None  # the hidden fingers leave room only this deep
         self._zone_blocked_cycles = 0  # approach cycles the zone has overlapped the member
         self._zone_fallback = False  # the member was chosen past a blocked one, this scoring
-        self.zone_blocked_count = 0  # members given up for the hidden fingers
+        self.zone_blocked_count = 0  # offers whose chosen member the hidden fingers blocked
 
     def reset(self) -> None:
         """Forget the choice and every member given up on."""
@@ -290,6 +290,7 @@ class GraspChooser:
             self.no_pinch = all(edges.frame(m) is None for m in self.members)
         final = self._outermost(ch.member, frame, t)
         if final is None or zone is None:
+            self._zone_blocked_cycles = 0
             return final
         if not rescore:
             # During the approach the member stands (its depth cap too) unless the zone has
@@ -329,9 +330,12 @@ class GraspChooser:
         """Whether the closed pads of the grasp ``frame`` (the latched target, at the chosen
         member's insertion depth) reach the hidden fingers' zone of this frame and the last
         :data:`HAND_ZONE_WINDOW_S`; None when this frame gives no zone (no board, no
-        skeleton, the model off)."""
+        skeleton, the model off, the thumb not seen)."""
         edges = self.edges_of(result, tcp_p, tcp_r)
-        if edges is None or edges.hand_zone is None:
+        if edges is None or edges.hand_zone is None or not edges.hand_zone.thumb_seen:
+            # Near the board the gripper hides the thumb (its own points are dropped with
+            # it): the tracked hand's zone, wider, would stop every small board's grasp here.
+            # What was seen before the latch stands.
             return None
         zone = self._zone_over_frames(edges.hand_zone, edges, t)
         if zone is None:
@@ -346,8 +350,8 @@ class GraspChooser:
         then capped to); else the next member of the last scoring (cheapest first, those out
         and those given up skipped) whose pads clear it on this frame becomes the choice, until
         the next scoring (:meth:`_search` does not hold it by hysteresis); None, with
-        :attr:`no_pinch`, when none does. No member is given up for it: the zone of a frame
-        or two of a board still on its way in does not rule a member out for the offer."""
+        :attr:`no_pinch`, when none does. No member is given up for it here (a member is given
+        up only once latched, by the machine's ``fingers_in_the_way`` row)."""
         gs, ch = self.config.grasp_set, self._choice
         self._zone_cap = None
         shallow = gs.min_insertion_depth_m
@@ -481,6 +485,7 @@ class GraspChooser:
         """Give the current member up and choose the best other one (scored again from arm
         angles ``q``); its grasp frame on the last perceived board, or None if none is left."""
         ch = self._choice
+        self._zone_cap, self._zone_blocked_cycles = None, 0
         if ch.member is not None:
             ch.excluded.add(ch.member)
             if ch.excluded_at is None and self.edges is not None:

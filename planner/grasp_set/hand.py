@@ -27,8 +27,8 @@ thumb's pad and its radius, 0.07, lie past that line too).
 The zone is a rectangle in the board plane (the coordinates of
 :class:`planner.grasp_set.BoardEdges`: ``u`` across the fingers' direction, ``v`` along it),
 of every height the open pads reach. The chooser (:class:`planner.grasp_set.GraspChooser`)
-keeps it over the last second relative to the tracked hand (the fingers do not move in it) and
-checks the grasp it offers, at the edge as it will be approached (the outermost of the last
+keeps it over the last half second as world points, each bound at its 75th percentile toward
+the wider side, and checks the grasp it offers, at the edge as it will be approached (the outermost of the last
 half second's: perception's segmentation may lose the board's far part on a frame): a grasp
 whose closed pads' footprint overlaps the zone is pinched shallower, or not at all.
 """
@@ -59,9 +59,6 @@ HAND_JOINT_PAST_WRIST = 0.285
 HAND_LENGTH_RANGE_M = (0.12, 0.26)
 #: The thumb's tip: a cluster of its points this wide [m].
 THUMB_TIP_BAND_M = 0.01
-#: At most this many of the points near the hand are searched for the thumb's tip (the rest
-#: evenly skipped, farthest first).
-THUMB_MAX_POINTS = 400
 
 
 @dataclass(frozen=True)
@@ -73,8 +70,7 @@ class HandZone:
         u_lo, u_hi, v_lo, v_hi: the rectangle [m].
         thumb_seen: the far edge came from the thumb the camera sees (else from the tracked
             hand alone).
-        u_hand, v_hand: the tracked palm centre in the same coordinates [m] (frames' zones are
-            compared relative to it: :meth:`relative_to_hand`).
+        u_hand, v_hand: the tracked palm centre in the same coordinates [m].
     """
 
     u_lo: float
@@ -84,22 +80,6 @@ class HandZone:
     thumb_seen: bool
     u_hand: float = 0.0
     v_hand: float = 0.0
-
-    def shifted(self, du: float, dv: float) -> HandZone:
-        """The same zone, its coordinates' origin moved by (-du, -dv)."""
-        return HandZone(
-            self.u_lo + du,
-            self.u_hi + du,
-            self.v_lo + dv,
-            self.v_hi + dv,
-            self.thumb_seen,
-            self.u_hand + du,
-            self.v_hand + dv,
-        )
-
-    def relative_to_hand(self) -> HandZone:
-        """The zone in coordinates whose origin is the tracked palm centre."""
-        return self.shifted(-self.u_hand, -self.v_hand)
 
 
 def hand_length_m(elbow: np.ndarray, hand: np.ndarray) -> float:
@@ -141,15 +121,20 @@ def hidden_finger_zone(
     u_h, v_h = float(rel @ y0), float(rel @ z0)
     half_b = 0.5 * breadth * hand_length
     reach = (pinch_line + finger_beyond_thumb) * hand_length
+    tip = None
     if obstacle_uvh.shape[0]:
         u, v = obstacle_uvh[:, 0], obstacle_uvh[:, 1]
+        # Over the hand's breadth (grown by the tracked hand's error), from the palm centre to
+        # the pinch line and the fingers past it (not grown: farther out, near the gripper,
+        # lie points the self-filter leaves of the robot's own fingers).
         near = (np.abs(u - u_h) <= half_b + margin_m) & (v >= v_h) & (v <= v_h + reach)
         if np.count_nonzero(near) >= min_thumb_points:
             # The thumb's tip: the farthest of them along the fingers that is part of a
-            # thumb-sized cluster (a finger seen farther out counts: the zone only grows);
-            # the fingers opposing it centre on it.
-            un, vn = u[near], v[near]
-            v_tip, u_tip = _thumb_tip(un, vn, min_thumb_points)
+            # thumb-sized cluster (a finger seen farther out within that reach counts too);
+            # the fingers opposing it centre on it. No cluster: the tracked hand's zone.
+            tip = _thumb_tip(u[near], v[near], min_thumb_points)
+        if tip is not None:
+            v_tip, u_tip = tip
             # The tip lies past the knuckles (the palm's distal end), however little of the
             # thumb is seen.
             v_line = max(v_tip, v_h + HAND_JOINT_PAST_WRIST * hand_length)
@@ -175,21 +160,28 @@ def hidden_finger_zone(
     )
 
 
-def _thumb_tip(u: np.ndarray, v: np.ndarray, min_points: int) -> tuple[float, float]:
-    """(v, u) of the thumb's tip among points (u, v) near the hand [m]: the farthest along v
-    with ``min_points`` of them (itself included) within :data:`THUMB_TIP_BAND_M` in the plane
-    (the thumb is a solid 2 cm finger; the board's stray depth returns off its plane, some per
-    frame under heavy noise, are scattered), and the mean u of that cluster."""
-    order = np.argsort(-v)
-    if order.size > THUMB_MAX_POINTS:
-        order = order[:: math.ceil(order.size / THUMB_MAX_POINTS)]
-    uu, vv = u[order], v[order]
-    d2 = (uu[:, None] - uu[None, :]) ** 2 + (vv[:, None] - vv[None, :]) ** 2
-    close = d2 <= THUMB_TIP_BAND_M**2
-    counts = close.sum(axis=1)
-    dense = np.flatnonzero(counts >= min(min_points, order.size))
-    i = int(dense[0]) if dense.size else order.size - 1
-    return float(vv[i]), float(np.mean(uu[close[i]]))
+def _thumb_tip(u: np.ndarray, v: np.ndarray, min_points: int) -> tuple[float, float] | None:
+    """(v, u) of the thumb's tip among points (u, v) near the hand [m], or None when no dense
+    cluster is among them: the farthest point along v with ``min_points`` of them (itself
+    included) within :data:`THUMB_TIP_BAND_M` in the plane, and the mean u of those (the thumb
+    is a solid 2 cm finger; the board's stray depth returns off its plane, some per frame under
+    heavy noise, are scattered). Neighbours are counted among the points within the band in v
+    only (sorted, farthest first), so a frame's thousands of palm points cost no more than its
+    thumb's."""
+    order = np.argsort(v)
+    vv, uu = v[order], u[order]
+    band = THUMB_TIP_BAND_M
+    lo = np.searchsorted(vv, vv - band, side="left")
+    hi = np.searchsorted(vv, vv + band, side="right")
+    for i in range(vv.size - 1, -1, -1):
+        if hi[i] - lo[i] < min_points:
+            continue
+        du = uu[lo[i] : hi[i]] - uu[i]
+        dv = vv[lo[i] : hi[i]] - vv[i]
+        close = du * du + dv * dv <= band * band
+        if int(np.count_nonzero(close)) >= min_points:
+            return float(vv[i]), float(np.mean(uu[lo[i] : hi[i]][close]))
+    return None
 
 
 def frame_overlaps(

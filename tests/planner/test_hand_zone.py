@@ -124,14 +124,29 @@ def test_frame_overlaps_in_world_coordinates() -> None:
     assert frame_overlaps(zone, o, y0, z0, at, side, 0.011, 0.09)
 
 
-def test_zones_are_compared_relative_to_the_hand() -> None:
-    z = HandZone(-0.03, 0.03, -0.2, -0.05, True, 0.01, -0.14)
-    r = z.relative_to_hand()
-    assert (r.u_lo, r.v_hi, r.u_hand, r.v_hand) == pytest.approx((-0.04, 0.09, 0.0, 0.0))
-    back = r.shifted(z.u_hand, z.v_hand)
-    assert (back.u_lo, back.u_hi, back.v_lo, back.v_hi) == pytest.approx(
-        (z.u_lo, z.u_hi, z.v_lo, z.v_hi)
+def test_scattered_points_are_no_thumb() -> None:
+    o, y0, z0 = _plane()
+    hand, hl = np.array([-0.1, 0.0, 0.05]), 0.2
+    # Eight stray returns 2 cm and more apart: no dense cluster, the tracked hand's zone.
+    pts = np.array([[0.03 * (k % 3 - 1), -0.1 + 0.01 + 0.01 * k, 0.02] for k in range(8)])
+    z = hidden_finger_zone(o, y0, z0, hand, hl, pts, **KW)
+    alone = hidden_finger_zone(o, y0, z0, hand, hl, np.zeros((0, 3)), **KW)
+    assert not z.thumb_seen and z == alone
+
+
+def test_a_thumb_among_thousands_of_palm_points_is_found() -> None:
+    o, y0, z0 = _plane()
+    hand, hl = np.array([-0.1, 0.0, 0.05]), 0.2
+    rng = np.random.default_rng(3)
+    # The back of the hand: 3000 points from the palm centre to the knuckles, 3 cm on each
+    # side; the thumb, 30 points, 2 mm apart, to 9 cm past the palm centre.
+    palm = np.column_stack(
+        [rng.uniform(-0.03, 0.03, 3000), rng.uniform(-0.1, -0.1 + 0.05, 3000), np.full(3000, 0.03)]
     )
+    vs = np.linspace(-0.1 + 0.03, -0.1 + 0.09, 30)
+    thumb = np.column_stack([np.full(30, 0.01), vs, np.full(30, 0.02)])
+    z = hidden_finger_zone(o, y0, z0, hand, hl, np.vstack([palm, thumb]), **KW)
+    assert z.thumb_seen and z.v_hi == pytest.approx(-0.1 + 0.09 + 0.1 * hl + 0.008)
 
 
 class _Plane:
@@ -222,3 +237,24 @@ def test_an_offer_whose_hidden_fingers_reach_the_pads_is_not_approached() -> Non
     # Without the hand model it goes in.
     phases, _, _ = _run_offer(False, 0.04)
     assert Phase.APPROACH in phases
+
+
+def test_the_straight_in_backs_off_once_the_fingers_have_been_in_the_way_a_while() -> None:
+    from planner.handoff import FINGERS_PERSIST_S, Cycle, HandoffMachine
+    from planner.transitions import TRANSITIONS
+    from planner.types import Reason
+
+    m = HandoffMachine.__new__(HandoffMachine)
+    eye = np.eye(3)
+
+    def k(t: float) -> Cycle:
+        return Cycle(t, np.zeros(3), eye, 0.0, 0.0)
+
+    m.fingers_blocked_since = None
+    assert not m.guard_fingers_in_the_way(k(5.0))
+    m.fingers_blocked_since = 5.0
+    assert not m.guard_fingers_in_the_way(k(5.0 + 0.5 * FINGERS_PERSIST_S))
+    assert m.guard_fingers_in_the_way(k(5.0 + FINGERS_PERSIST_S))
+    row = next(r for r in TRANSITIONS if r.guard == "fingers_in_the_way")
+    assert row.phase is Phase.GRASP and row.next is Phase.BACK_OFF
+    assert row.reason is Reason.FINGERS_IN_THE_WAY and row.action == "switch_grasp"
