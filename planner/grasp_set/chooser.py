@@ -86,7 +86,6 @@ class GraspChooser:
         self._zone_cap: float | None = None  # the hidden fingers leave room only this deep
         self._zone_blocked_cycles = 0  # approach cycles the zone has overlapped the member
         self._zone_fallback = False  # the member was chosen past a blocked one, this scoring
-        self.zone_blocked_count = 0  # offers whose chosen member the hidden fingers blocked
 
     def reset(self) -> None:
         """Forget the choice and every member given up on."""
@@ -367,7 +366,6 @@ class GraspChooser:
         if d is not None:
             self._zone_cap = d if d < self._scored_depth() else None
             return frame
-        self.zone_blocked_count += 1
         for score in ch.ranking:
             m = score.member
             if score.excluded or m == ch.member or m in ch.excluded:

@@ -130,31 +130,22 @@ def hidden_finger_zone(
         near = (np.abs(u - u_h) <= half_b + margin_m) & (v >= v_h) & (v <= v_h + reach)
         if np.count_nonzero(near) >= min_thumb_points:
             # The thumb's tip: the farthest of them along the fingers that is part of a
-            # thumb-sized cluster (a finger seen farther out within that reach counts too);
-            # the fingers opposing it centre on it. No cluster: the tracked hand's zone.
+            # thumb-sized cluster (a finger seen farther out within that reach counts too).
+            # No cluster: the tracked hand's zone.
             tip = _thumb_tip(u[near], v[near], min_thumb_points)
-        if tip is not None:
-            v_tip, u_tip = tip
-            # The tip lies past the knuckles (the palm's distal end), however little of the
-            # thumb is seen.
-            v_line = max(v_tip, v_h + HAND_JOINT_PAST_WRIST * hand_length)
-            m = seen_margin_m
-            return HandZone(
-                u_tip - half_b - m,
-                u_tip + half_b + m,
-                v_h - hand_length,
-                v_line + finger_beyond_thumb * hand_length + m,
-                True,
-                u_h,
-                v_h,
-            )
-    v_line = v_h + pinch_line * hand_length
+    if tip is not None:
+        # The pinch line at the thumb's tip, which lies past the knuckles (the palm's distal
+        # end) however little of the thumb is seen; the fingers opposing it centre on it.
+        v_tip, u_c = tip
+        v_line, m = max(v_tip, v_h + HAND_JOINT_PAST_WRIST * hand_length), seen_margin_m
+    else:
+        u_c, v_line, m = u_h, v_h + pinch_line * hand_length, margin_m
     return HandZone(
-        u_h - half_b - margin_m,
-        u_h + half_b + margin_m,
+        u_c - half_b - m,
+        u_c + half_b + m,
         v_h - hand_length,
-        v_line + finger_beyond_thumb * hand_length + margin_m,
-        False,
+        v_line + finger_beyond_thumb * hand_length + m,
+        tip is not None,
         u_h,
         v_h,
     )
