@@ -14,7 +14,10 @@ keys (``overhead_ratio``, ``realtime_factor``, ``workers2_speedup``,
 the full mode's episode wall over the window mode's; ``ray2_episodes_per_s`` is 2 Ray workers
 on a local instance, its start-up included. ``window_uncached_*`` time the window cast without the static-cell
 cache and bounding-box culling (``DepthCamera.set_ray_cache(False)``; the same depth), and
-``window_ray_cache_sense_speedup`` is its sensing cost over the cached one's. Goals (issue 29):
+``window_ray_cache_sense_speedup`` is its sensing cost over the cached one's;
+``window_multiray_*`` time the cached cast with the moving geoms cast by ``mj_multiRay``
+rather than the compiled ray tests (``set_ray_cache(True, compiled=False)``; the same depth),
+``window_compiled_sense_speedup`` its sensing cost over the default's. Goals (issue 29):
 realtime factor >= 10 on one worker, 2-worker speed-up >= 1.9.
 """
 
@@ -74,11 +77,12 @@ _PARTS_S = tuple(f"{k}_s" for k in _PARTS)
 
 
 def timed_episode(
-    scenario: str, seed: int, sensing: str, ray_cache: bool = True
+    scenario: str, seed: int, sensing: str, ray_cache: bool = True, compiled: bool = True
 ) -> tuple[float, float, dict[str, float]]:
     """Wall and sim time of one episode, and the wall time [s] of each part of the loop in it
     (timers around the methods; ``other_s`` is the rest: the loop itself, observers' hooks).
-    ``ray_cache`` False: window sensing casts every ray against every geom (the same depth)."""
+    ``ray_cache`` False: window sensing casts every ray against every geom (the same depth);
+    ``compiled`` False: the moving geoms by ``mj_multiRay``, not the compiled ray tests."""
     totals = dict.fromkeys(_PARTS, 0.0)
     originals = {}
     for name, (cls, attr) in _PARTS.items():
@@ -95,7 +99,7 @@ def timed_episode(
         setattr(cls, attr, timed)
     try:
         ep = build_episode(scenario, seed, sensing=sensing)
-        ep.camera.set_ray_cache(ray_cache)
+        ep.camera.set_ray_cache(ray_cache, compiled)
         t0 = time.perf_counter()
         result = ep.run()
         wall = time.perf_counter() - t0
@@ -145,14 +149,16 @@ def measure(sensing: str, reps: int, n: int) -> dict[str, float]:
     holds the gripper costs more than one that does not)."""
     walls, sims, bases, recs, parts = [], [], [], [], []
     plain: list[tuple[float, float, dict[str, float]]] = []
+    multi: list[tuple[float, float, dict[str, float]]] = []
     for i in range(reps):
         wall, sim, part = timed_episode("nominal", i, sensing)
         walls.append(wall)
         sims.append(sim)
         bases.append(part["sense_s"] + part["physics_step_s"])
         parts.append(part)
-        if sensing == "window":  # the cast without its cache, on the same episode, alternating
+        if sensing == "window":  # the other casts of the same depth, on the same episode
             plain.append(timed_episode("nominal", i, sensing, ray_cache=False))
+            multi.append(timed_episode("nominal", i, sensing, compiled=False))
     # Recording last: the recorder's background threads would slow the timed episodes above.
     for i in range(reps):
         recs.append(episode_cost("nominal", i, sensing, record=True)[0])
@@ -172,6 +178,10 @@ def measure(sensing: str, reps: int, n: int) -> dict[str, float]:
         out["uncached_sense_ms_per_cycle"] = 1e3 * plain_sense
         out["uncached_realtime_factor"] = float(np.median([s / w for w, s, _ in plain]))
         out["ray_cache_sense_speedup"] = 1e3 * plain_sense / per_cycle["sense_ms_per_cycle"]
+        multi_sense = float(np.median([p["sense_s"] / p["cycles"] for _, _, p in multi]))
+        out["multiray_sense_ms_per_cycle"] = 1e3 * multi_sense
+        out["multiray_realtime_factor"] = float(np.median([s / w for w, s, _ in multi]))
+        out["compiled_sense_speedup"] = 1e3 * multi_sense / per_cycle["sense_ms_per_cycle"]
     return {
         **out,
         "episode_wall_s": wall,

@@ -3,7 +3,7 @@ geom, without casting again what cannot have changed.
 
 ``mj_multiRay`` tests every body's bounding sphere and every geom's angular box for every ray
 (``engine_ray.c``), so a window of ~17,000 rays costs milliseconds even where it sees only the
-floor and the bench. Two facts cut that without changing a single distance:
+floor and the bench. Three facts cut that without changing a single distance:
 
 * **The static cell is cast once per camera pose.** Geoms on bodies welded to the world (the
   floor, the bench, the robot's base, a standing person's torso) do not move within an episode:
@@ -15,8 +15,15 @@ floor and the bench. Two facts cut that without changing a single distance:
   rectangles get a ray against the moving geoms (``flg_static=0``). Elsewhere no moving geom can
   be hit: the depth is the cached static one.
 
+* **A moving geom is cast by compiled code** (:mod:`jarvis_mj.sim._raycast_kernels`):
+  MuJoCo's own ray-geom tests, one call per geom over its rectangle, a mesh triangle by
+  triangle over the pixels its projection covers (``mj_multiRay`` walks a mesh's bounding
+  volumes once per ray: the 2F-85's 56,000-triangle base made it 85% of the cast).
+
 The nearest hit is the smaller of the two (both are exact distances along the same ray, as
-``mj_multiRay`` computes them per geom), so the result equals one cast of everything.
+``mj_multiRay`` computes them per geom), so the result equals one cast of everything: bit for
+bit on the 13 handover built-ins' approaches, and to 1e-9 m on every geom type in
+``tests/jarvis_mj/test_raycast.py``.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ import math
 import mujoco
 import numpy as np
 
+from jarvis_mj.sim import _raycast_kernels as _kernels
 from perception import CameraIntrinsics
 
 __all__ = ["WindowCaster", "ray_directions"]
@@ -59,6 +67,9 @@ class WindowCaster:
         far_m: the cast's cutoff [m].
         cache: cache the static cell and cull by bounding boxes (False: every ray against
             every geom, one ``mj_multiRay``; the same distances, for comparisons).
+        compiled: with ``cache``, cast the moving geoms with MuJoCo's ray-geom tests compiled
+            per rectangle (:mod:`jarvis_mj.sim._raycast_kernels`; the same distances to
+            rounding); False: ``mj_multiRay`` at the pixels of their rectangles.
     """
 
     def __init__(
@@ -69,6 +80,7 @@ class WindowCaster:
         intrinsics: CameraIntrinsics,
         far_m: float,
         cache: bool = True,
+        compiled: bool = True,
     ) -> None:
         self.model = model
         self._geomgroup = np.asarray(geomgroup, dtype=np.uint8).copy()
@@ -96,6 +108,21 @@ class WindowCaster:
         self._static_key = b""
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         self._corners = signs.astype(float)
+        self.compiled = compiled and self.split
+        # The compiled pass: each pixel's optical ray (x, y, 1), its x by column and y by row
+        # (the same bits as ``rays_optical``), and each moving mesh's vertices and faces.
+        self._xn = np.ascontiguousarray(rays_optical[0, :, 0])
+        self._yn = np.ascontiguousarray(rays_optical[:, 0, 1])
+        self._meshes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        for g in self._moving:
+            if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
+                mid = int(model.geom_dataid[g])
+                va, vn = int(model.mesh_vertadr[mid]), int(model.mesh_vertnum[mid])
+                fa, fn = int(model.mesh_faceadr[mid]), int(model.mesh_facenum[mid])
+                self._meshes[int(g)] = (
+                    model.mesh_vert[va : va + vn],
+                    model.mesh_face[fa : fa + fn],
+                )
 
     def distances(
         self, data: mujoco.MjData, pose: np.ndarray, window: tuple[int, int, int, int]
@@ -120,6 +147,9 @@ class WindowCaster:
             rows, cols = np.nonzero(todo)
             static[todo] = self._cast_static(data, pose, rows + r0, cols + c0)
         out = static.copy()
+        if self.compiled:
+            self._cast_moving_compiled(data, pose, window, out)
+            return out
         mask = self._moving_mask(data, pose, window)
         if mask.any():
             rows, cols = np.nonzero(mask)
@@ -176,37 +206,128 @@ class WindowCaster:
         dist[geomid < 0] = -1.0
         return dist
 
-    def _moving_mask(
-        self, data: mujoco.MjData, pose: np.ndarray, window: tuple[int, int, int, int]
-    ) -> np.ndarray:
-        """(h, w) bool: the window's pixels inside the image rectangle of a moving geom's
-        bounding box (a convex box projects inside the rectangle of its corners' projections
-        when all lie in front of the camera)."""
+    def _moving_rects(
+        self,
+        data: mujoco.MjData,
+        pose: np.ndarray,
+        window: tuple[int, int, int, int],
+        geoms: np.ndarray,
+    ) -> list[tuple[int, int, int, int] | None]:
+        """Per geom of ``geoms``: the window's rectangle (row0, row1, col0, col1) inside the
+        image rectangle of its bounding box, None when it misses the window (a convex box
+        projects inside the rectangle of its corners' projections when all lie in front of
+        the camera; a box reaching behind the camera gets the whole window)."""
         r0, r1, c0, c1 = window
-        mask = np.zeros((r1 - r0, c1 - c0), dtype=bool)
-        if self._moving.size == 0:
-            return mask
-        g = self._moving
+        if geoms.size == 0:
+            return []
         m, k = self.model, self._k
-        aabb = m.geom_aabb[g]
-        rot = data.geom_xmat[g].reshape(-1, 3, 3)
+        aabb = m.geom_aabb[geoms]
+        rot = data.geom_xmat[geoms].reshape(-1, 3, 3)
         local = aabb[:, None, :3] + self._corners[None] * (aabb[:, None, 3:] + _BOX_MARGIN_M)
-        world = data.geom_xpos[g][:, None, :] + np.einsum("gij,gcj->gci", rot, local)
+        world = data.geom_xpos[geoms][:, None, :] + np.einsum("gij,gcj->gci", rot, local)
         cam = (world - pose[:3, 3]) @ pose[:3, :3]  # (G, 8, 3) in the optical frame
         z = cam[..., 2]
         behind = (z <= _NEAR_M).any(axis=1)
-        if behind.any():
-            mask[:] = True
-            return mask
-        u = k.fx * cam[..., 0] / z + k.cx
-        v = k.fy * cam[..., 1] / z + k.cy
-        for umin, umax, vmin, vmax in zip(
-            u.min(axis=1), u.max(axis=1), v.min(axis=1), v.max(axis=1), strict=True
+        safe = np.where(z > _NEAR_M, z, 1.0)
+        u = k.fx * cam[..., 0] / safe + k.cx
+        v = k.fy * cam[..., 1] / safe + k.cy
+        rects: list[tuple[int, int, int, int] | None] = []
+        for b, umin, umax, vmin, vmax in zip(
+            behind, u.min(axis=1), u.max(axis=1), v.min(axis=1), v.max(axis=1), strict=True
         ):
+            if b:
+                rects.append(window)
+                continue
             ra = max(r0, math.floor(vmin) - _RECT_MARGIN_PX)
             rb = min(r1, math.ceil(vmax) + _RECT_MARGIN_PX + 1)
             ca = max(c0, math.floor(umin) - _RECT_MARGIN_PX)
             cb = min(c1, math.ceil(umax) + _RECT_MARGIN_PX + 1)
-            if ra < rb and ca < cb:
+            rects.append((ra, rb, ca, cb) if ra < rb and ca < cb else None)
+        return rects
+
+    def _moving_mask(
+        self, data: mujoco.MjData, pose: np.ndarray, window: tuple[int, int, int, int]
+    ) -> np.ndarray:
+        """(h, w) bool: the window's pixels inside the image rectangle of a moving geom's
+        bounding box."""
+        r0, r1, c0, c1 = window
+        mask = np.zeros((r1 - r0, c1 - c0), dtype=bool)
+        for rect in self._moving_rects(data, pose, window, self._moving):
+            if rect is not None:
+                ra, rb, ca, cb = rect
                 mask[ra - r0 : rb - r0, ca - c0 : cb - c0] = True
         return mask
+
+    def _visible(self, geoms: np.ndarray) -> np.ndarray:
+        """The geoms of ``geoms`` a ray cast does not skip as invisible (``ray_eliminate``:
+        a transparent geom, or a geom of a transparent material)."""
+        m = self.model
+        mat = m.geom_matid[geoms]
+        alpha = m.geom_rgba[geoms, 3].copy()
+        own = mat >= 0
+        if own.any():
+            alpha[own] = m.mat_rgba[mat[own], 3]
+        return geoms[alpha != 0]
+
+    def _cast_moving_compiled(
+        self,
+        data: mujoco.MjData,
+        pose: np.ndarray,
+        window: tuple[int, int, int, int],
+        out: np.ndarray,
+    ) -> None:
+        """Lower ``out`` (the window's static distances) to the nearest moving geom's hit:
+        each primitive cast over its rectangle, each mesh triangle by triangle
+        (:mod:`jarvis_mj.sim._raycast_kernels`); a mesh reaching within ``_NEAR_M`` of the
+        camera plane by ``mj_multiRay`` against it alone."""
+        r0, r1, c0, c1 = window
+        geoms = self._visible(self._moving)
+        if geoms.size == 0:
+            return
+        k = self._k
+        rot = np.ascontiguousarray(pose[:3, :3])
+        origin = np.ascontiguousarray(pose[:3, 3])
+        types = self.model.geom_type
+        for g, rect in zip(geoms, self._moving_rects(data, pose, window, geoms), strict=True):
+            if rect is None:
+                continue
+            xpos, xmat = data.geom_xpos[g], data.geom_xmat[g]
+            mesh = self._meshes.get(int(g))
+            if mesh is None:
+                ra, rb, ca, cb = rect
+                _kernels.cast_primitive(
+                    out, r0, c0, ra, rb, ca, cb, self._xn, self._yn, rot, origin,
+                    int(types[g]), xpos, xmat, self.model.geom_size[g],
+                )  # fmt: skip
+                continue
+            vert, face = mesh
+            done = _kernels.cast_mesh(
+                out, r0, c0, r1, c1, self._xn, self._yn, rot, origin,
+                k.fx, k.fy, k.cx, k.cy, _NEAR_M, xpos, xmat, vert, face,
+            )  # fmt: skip
+            if not done:
+                self._cast_one(data, pose, window, int(g), out)
+
+    def _cast_one(
+        self,
+        data: mujoco.MjData,
+        pose: np.ndarray,
+        window: tuple[int, int, int, int],
+        geom: int,
+        out: np.ndarray,
+    ) -> None:
+        """Lower ``out`` to ``geom``'s hits over the window by ``mj_multiRay``, every other
+        moving geom hidden for the duration (the static ones skipped by ``flg_static=0``)."""
+        r0, r1, c0, c1 = window
+        groups = self.model.geom_group
+        saved = groups[self._moving].copy()
+        groups[self._moving] = self._hide_group
+        groups[geom] = saved[np.flatnonzero(self._moving == geom)[0]]
+        try:
+            rows, cols = np.mgrid[r0:r1, c0:c1]
+            hit = self._cast(self.model, data, pose, rows.ravel(), cols.ravel(), 0)
+        finally:
+            groups[self._moving] = saved
+        hit = hit.reshape(out.shape)
+        nearer = (hit >= 0) & ((out < 0) | (hit < out))
+        out[nearer] = hit[nearer]

@@ -203,12 +203,19 @@ class DepthCamera:
         )
         self._caster = WindowCaster(model, self._geomgroup, self._rays_optical, k, self.far_m)
 
-    def set_ray_cache(self, enabled: bool) -> None:
+    def set_ray_cache(self, enabled: bool, compiled: bool = True) -> None:
         """Window sensing with (the default) or without the static-cell cache and the
-        bounding-box culling of :class:`~jarvis_mj.sim.raycast.WindowCaster`: the same depth
-        either way, at a different cost (``bench/loop.py`` times both)."""
+        bounding-box culling of :class:`~jarvis_mj.sim.raycast.WindowCaster`, and with the
+        moving geoms cast by the compiled ray-geom tests (the default) or by ``mj_multiRay``:
+        the same depth every way, at a different cost (``bench/loop.py`` times them)."""
         self._caster = WindowCaster(
-            self.model, self._geomgroup, self._rays_optical, self.intrinsics, self.far_m, enabled
+            self.model,
+            self._geomgroup,
+            self._rays_optical,
+            self.intrinsics,
+            self.far_m,
+            enabled,
+            compiled,
         )
 
     def render_clean(self, data: mujoco.MjData) -> np.ndarray:

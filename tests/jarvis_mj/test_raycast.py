@@ -91,3 +91,118 @@ def test_a_pixels_direction_does_not_depend_on_its_batch() -> None:
         r, c = rng.integers(0, 48, 17), rng.integers(0, 64, 17)
         np.testing.assert_array_equal(ray_directions(rays[r, c], pose), whole[r, c])
         np.testing.assert_allclose(whole, rays @ pose[:3, :3].T, rtol=0, atol=1e-15)
+
+
+# -- the compiled pass (jarvis_mj.sim._raycast_kernels) ----------------------------------------
+
+_EVERY_TYPE = """
+<mujoco>
+  <asset>
+    <mesh name="tet" vertex="0 0 0  0.08 0 0  0 0.08 0  0 0 0.08"/>
+    <mesh name="prism" vertex="-.03 -.03 -.02 .03 -.03 -.02 0 .04 -.02 -.03 -.03 .02 .03 -.03 .02 0 .04 .02"/>
+  </asset>
+  <worldbody>
+    <geom name="floor" type="plane" size="2 2 .1" group="0"/>
+    <camera name="cam" pos="0 0 1.2" xyaxes="1 0 0 0 1 0" fovy="60"/>
+    <body name="a" pos="0 0 .3"><freejoint/>
+      <geom type="sphere" size=".05" pos="-.15 0 0" group="1"/>
+      <geom type="capsule" size=".03 .06" pos="0 .15 0" euler="30 20 0" group="1"/>
+      <geom type="ellipsoid" size=".06 .03 .04" pos=".15 0 0" euler="0 40 10" group="1"/>
+      <geom type="cylinder" size=".04 .05" pos="0 -.15 0" euler="70 0 30" group="1"/>
+      <geom type="box" size=".04 .02 .05" pos=".15 .15 .02" euler="10 50 5" group="1"/>
+      <geom type="mesh" mesh="tet" pos="-.15 -.15 0" euler="20 30 40" group="1"/>
+      <geom type="mesh" mesh="prism" pos="-.15 .15 .05" euler="-20 10 60" group="1"/>
+      <geom type="box" size=".03 .03 .03" pos="0 0 .1" group="1" rgba="1 0 0 0"/>
+      <geom type="box" size=".2 .2 .01" pos="0 0 -.1" group="4"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def _small_scene():  # type: ignore[no-untyped-def]
+    import mujoco
+
+    from jarvis_mj.sim.sensors import camera_intrinsics
+
+    model = mujoco.MjModel.from_xml_string(_EVERY_TYPE)
+    data = mujoco.MjData(model)
+    k = camera_intrinsics(model, "cam", 160, 120)
+    cols, rows = np.meshgrid(np.arange(160), np.arange(120))
+    rays = np.stack([(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones((120, 160))], axis=-1)
+    groups = np.array([1, 1, 0, 1, 0, 0], dtype=np.uint8)
+    return model, data, k, rays, groups
+
+
+def test_every_geom_type_is_cast_as_mj_multiray_casts_it() -> None:
+    import mujoco
+
+    model, data, k, rays, groups = _small_scene()
+    fast = WindowCaster(model, groups, rays, k, 50.0)
+    plain = WindowCaster(model, groups, rays, k, 50.0, cache=False)
+    assert fast.compiled
+    rng = np.random.default_rng(3)
+    cam = model.camera("cam").id
+    hits = np.zeros(model.ngeom, dtype=bool)
+    for _ in range(40):
+        data.qpos[:3] = rng.uniform([-0.15, -0.15, 0.1], [0.15, 0.15, 0.6])
+        data.qpos[3:7] = Rotation.from_rotvec(rng.normal(size=3)).as_quat(scalar_first=True)
+        mujoco.mj_forward(model, data)
+        pose = world_from_optical(data, cam)
+        window = (0, 120, 0, 160)
+        a, b = plain.distances(data, pose, window), fast.distances(data, pose, window)
+        np.testing.assert_array_equal(a >= 0, b >= 0)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+        # which geoms the rays hit (to know that every type was reached)
+        rr, cc = np.mgrid[0:120, 0:160]
+        dirs = ray_directions(rays[rr.ravel(), cc.ravel()], pose)
+        gid = np.empty(dirs.shape[0], dtype=np.int32)
+        dist = np.empty(dirs.shape[0])
+        mujoco.mj_multiRay(model, data, pose[:3, 3].copy(), dirs.ravel(), groups, 1, -1, gid, dist, None, dirs.shape[0], 50.0)  # fmt: skip
+        hits[gid[gid >= 0]] = True
+    types = {int(model.geom_type[g]) for g in np.flatnonzero(hits)}
+    assert {2, 3, 4, 5, 6, 7} <= types, types  # sphere, capsule, ellipsoid, cylinder, box, mesh
+    assert not hits[8] and not hits[9]  # the transparent box and the unseen group's
+
+
+def test_a_mesh_at_the_camera_plane_is_cast_by_mj_multiray(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import mujoco
+
+    from jarvis_mj.sim import raycast
+
+    model, data, k, rays, groups = _small_scene()
+    data.qpos[:3] = [0.0, 0.0, 0.4]
+    mujoco.mj_forward(model, data)
+    pose = world_from_optical(data, model.camera("cam").id)
+    plain = WindowCaster(model, groups, rays, k, 50.0, cache=False)
+    expected = plain.distances(data, pose, (10, 110, 20, 150))
+    calls = []
+    real = WindowCaster._cast_one
+
+    def spy(self, *args):  # type: ignore[no-untyped-def]
+        calls.append(args[3])
+        return real(self, *args)
+
+    monkeypatch.setattr(WindowCaster, "_cast_one", spy)
+    monkeypatch.setattr(raycast, "_NEAR_M", 5.0)  # every vertex "too near": the fallback
+    fast = WindowCaster(model, groups, rays, k, 50.0)
+    got = fast.distances(data, pose, (10, 110, 20, 150))
+    assert sorted(calls) == sorted(int(g) for g in fast._meshes)
+    np.testing.assert_array_equal(expected, got)
+    np.testing.assert_array_equal(
+        model.geom_group, mujoco.MjModel.from_xml_string(_EVERY_TYPE).geom_group
+    )
+
+
+def test_the_compiled_pass_equals_the_multiray_pass_through_an_approach(episode) -> None:  # type: ignore[no-untyped-def]
+    ep = episode
+    cam = ep.camera
+    multi = WindowCaster(
+        ep.model, cam._geomgroup, cam._rays_optical, cam.intrinsics, cam.far_m, compiled=False
+    )
+    assert cam._caster.compiled and not multi.compiled
+    pose = world_from_optical(ep.data, cam._cam_id)
+    for window in [(150, 330, 240, 420), (0, 480, 0, 640), (200, 210, 300, 301)]:
+        np.testing.assert_array_equal(
+            multi.distances(ep.data, pose, window), cam._caster.distances(ep.data, pose, window)
+        )
