@@ -2,6 +2,8 @@
 
 * :func:`wilson_interval`: the 95% Wilson score interval of a success rate;
 * :func:`fisher_p`: Fisher's exact test (two-sided) of one success count against another;
+* :func:`fisher_power`: the exact power of that test for two true rates and a sample size
+  (how a split is sized: ``scripts/split_power.py``);
 * :func:`finite_values`, :func:`summed_counts`: a record field's finite numbers, and the sum
   of a per-record count table (``back_offs``) over the records;
 * :class:`SuccessSummary`: the fields every summary of a group of records has (success rate,
@@ -21,6 +23,7 @@ __all__ = [
     "SuccessSummary",
     "finite_values",
     "fisher_p",
+    "fisher_power",
     "summed_counts",
     "wilson_interval",
 ]
@@ -42,6 +45,29 @@ def fisher_p(k1: int, n1: int, k2: int, n2: int) -> float:
     from scipy.stats import fisher_exact
 
     return float(fisher_exact([[k1, n1 - k1], [k2, n2 - k2]]).pvalue)
+
+
+def fisher_power(n: int, p_ours: float, p_other: float, alpha: float = 0.05) -> float:
+    """The probability that Fisher's two-sided exact test of two samples of ``n`` episodes each
+    finds p < ``alpha`` when their true success rates are ``p_ours`` and ``p_other``: the sum,
+    over every pair of success counts, of the pair's binomial probability where the test
+    rejects (exact, no simulation; pairs less likely than 1e-12 are left out)."""
+    if n < 1 or not (0.0 <= p_ours <= 1.0 and 0.0 <= p_other <= 1.0):
+        raise ValueError(f"need n >= 1 and rates in [0, 1]; got {n}, {p_ours}, {p_other}")
+    from scipy.stats import binom, fisher_exact
+
+    pa = binom.pmf(range(n + 1), n, p_ours)
+    pb = binom.pmf(range(n + 1), n, p_other)
+    power = 0.0
+    for i in range(n + 1):
+        if pa[i] < 1e-12:
+            continue
+        for j in range(n + 1):
+            if pb[j] < 1e-12:
+                continue
+            if fisher_exact([[i, n - i], [j, n - j]]).pvalue < alpha:
+                power += float(pa[i] * pb[j])
+    return power
 
 
 def finite_values(records: Iterable[Mapping[str, Any]], key: str) -> list[float]:

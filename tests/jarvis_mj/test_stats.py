@@ -56,3 +56,20 @@ def test_benchmark_does_not_import_the_report() -> None:
     tree = ast.parse(Path(benchmark.__file__).read_text())
     modules = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
     assert "jarvis_mj.batch.report" not in modules
+
+
+def test_fisher_power_is_the_rejection_rate_of_simulated_samples() -> None:
+    import numpy as np
+
+    from jarvis_mj.batch.stats import fisher_p, fisher_power
+
+    rng = np.random.default_rng(0)
+    n, p1, p2 = 20, 0.9, 0.5
+    exact = fisher_power(n, p1, p2)
+    hits = [
+        fisher_p(int(rng.binomial(n, p1)), n, int(rng.binomial(n, p2)), n) < 0.05
+        for _ in range(2000)
+    ]
+    assert abs(float(np.mean(hits)) - exact) < 0.035, (np.mean(hits), exact)
+    assert fisher_power(n, 0.7, 0.7) < 0.05  # no effect: at most the test's size
+    assert fisher_power(40, p1, p2) > exact  # more episodes, more power
