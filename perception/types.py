@@ -124,6 +124,12 @@ class CameraIntrinsics:
             object.__setattr__(self, name, int(v))
 
 
+_EYE3 = np.eye(3)
+_GRAM_TOL = 1e-6 + 1e-5 * _EYE3  # np.allclose's atol (1e-6 here) + rtol (1e-5) · |I|
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_LAST_ROW_TOL = 1e-8 + 1e-5 * _LAST_ROW  # np.allclose's defaults
+
+
 @dataclass(frozen=True, eq=False)
 class DepthFrame:
     """One depth image.
@@ -162,11 +168,21 @@ class DepthFrame:
         if not np.all(np.isfinite(t)):
             raise PerceptionError("world_from_camera must be finite; got NaN or inf entries")
         rot = t[:3, :3]
-        if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+        # np.allclose(rot.T @ rot, I, atol=1e-6) and det >= 0, without its per-call overhead
+        # (two frames a cycle): the same tolerances, |a - b| <= atol + rtol |b|.
+        gram = rot.T @ rot
+        gram -= _EYE3
+        r = rot.tolist()
+        det = (
+            r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
+            - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+            + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0])
+        )
+        if not (np.abs(gram) <= _GRAM_TOL).all() or det < 0:
             raise PerceptionError(
                 "world_from_camera[:3, :3] must be a rotation (orthonormal, det +1)"
             )
-        if not np.allclose(t[3], [0.0, 0.0, 0.0, 1.0]):
+        if not (np.abs(t[3] - _LAST_ROW) <= _LAST_ROW_TOL).all():
             raise PerceptionError(f"world_from_camera last row must be [0, 0, 0, 1]; got {t[3]}")
         object.__setattr__(self, "stamp_s", float(self.stamp_s))
 

@@ -384,3 +384,63 @@ def cast_mesh(
                     if cur < 0 or sol < cur:
                         out[r - r0, c - c0] = sol
     return True
+
+
+@jit
+def box_rects(
+    aabb: np.ndarray,
+    xpos: np.ndarray,
+    xmat: np.ndarray,
+    rot: np.ndarray,
+    origin: np.ndarray,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    grow_m: float,
+    near: float,
+    margin_px: int,
+    r0: int,
+    r1: int,
+    c0: int,
+    c1: int,
+    rects: np.ndarray,
+) -> None:
+    """Per geom g: ``rects[g]`` = (row0, row1, col0, col1), the window's part of the image
+    rectangle of its bounding box (``aabb[g]`` (6,): centre and half sizes in the geom frame,
+    grown by ``grow_m``, at world ``xpos[g]``, ``xmat[g]`` (9,)) grown by ``margin_px``; the
+    whole window when a corner lies within ``near`` [m] of the camera plane or behind it;
+    row0 = row1 = -1 when it misses the window. A convex box projects inside the rectangle of
+    its corners' projections when all lie in front of the camera."""
+    for g in range(aabb.shape[0]):
+        umin, umax, vmin, vmax = np.inf, -np.inf, np.inf, -np.inf
+        behind = False
+        for k in range(8):
+            a0 = aabb[g, 0] + (1.0 if k & 4 else -1.0) * (aabb[g, 3] + grow_m)
+            a1 = aabb[g, 1] + (1.0 if k & 2 else -1.0) * (aabb[g, 4] + grow_m)
+            a2 = aabb[g, 2] + (1.0 if k & 1 else -1.0) * (aabb[g, 5] + grow_m)
+            m = xmat[g]
+            w0 = xpos[g, 0] + m[0] * a0 + m[1] * a1 + m[2] * a2 - origin[0]
+            w1 = xpos[g, 1] + m[3] * a0 + m[4] * a1 + m[5] * a2 - origin[1]
+            w2 = xpos[g, 2] + m[6] * a0 + m[7] * a1 + m[8] * a2 - origin[2]
+            x = rot[0, 0] * w0 + rot[1, 0] * w1 + rot[2, 0] * w2
+            y = rot[0, 1] * w0 + rot[1, 1] * w1 + rot[2, 1] * w2
+            z = rot[0, 2] * w0 + rot[1, 2] * w1 + rot[2, 2] * w2
+            if z <= near:
+                behind = True
+                break
+            u = fx * x / z + cx
+            v = fy * y / z + cy
+            umin, umax = min(umin, u), max(umax, u)
+            vmin, vmax = min(vmin, v), max(vmax, v)
+        if behind:
+            rects[g, 0], rects[g, 1], rects[g, 2], rects[g, 3] = r0, r1, c0, c1
+            continue
+        ra = max(r0, math.floor(vmin) - margin_px)
+        rb = min(r1, math.ceil(vmax) + margin_px + 1)
+        ca = max(c0, math.floor(umin) - margin_px)
+        cb = min(c1, math.ceil(umax) + margin_px + 1)
+        if ra < rb and ca < cb:
+            rects[g, 0], rects[g, 1], rects[g, 2], rects[g, 3] = ra, rb, ca, cb
+        else:
+            rects[g, 0], rects[g, 1], rects[g, 2], rects[g, 3] = -1, -1, -1, -1

@@ -28,8 +28,6 @@ bit on the 13 handover built-ins' approaches, and to 1e-9 m on every geom type i
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
@@ -106,8 +104,6 @@ class WindowCaster:
         height, width = rays_optical.shape[:2]
         self._static = np.full((height, width), np.nan)
         self._static_key = b""
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        self._corners = signs.astype(float)
         self.compiled = compiled and self.split
         # The compiled pass: each pixel's optical ray (x, y, 1), its x by column and y by row
         # (the same bits as ``rays_optical``), and each moving mesh's vertices and faces.
@@ -216,34 +212,18 @@ class WindowCaster:
         """Per geom of ``geoms``: the window's rectangle (row0, row1, col0, col1) inside the
         image rectangle of its bounding box, None when it misses the window (a convex box
         projects inside the rectangle of its corners' projections when all lie in front of
-        the camera; a box reaching behind the camera gets the whole window)."""
-        r0, r1, c0, c1 = window
+        the camera; a box reaching behind the camera gets the whole window;
+        :func:`~jarvis_mj.sim._raycast_kernels.box_rects`)."""
         if geoms.size == 0:
             return []
-        m, k = self.model, self._k
-        aabb = m.geom_aabb[geoms]
-        rot = data.geom_xmat[geoms].reshape(-1, 3, 3)
-        local = aabb[:, None, :3] + self._corners[None] * (aabb[:, None, 3:] + _BOX_MARGIN_M)
-        world = data.geom_xpos[geoms][:, None, :] + np.einsum("gij,gcj->gci", rot, local)
-        cam = (world - pose[:3, 3]) @ pose[:3, :3]  # (G, 8, 3) in the optical frame
-        z = cam[..., 2]
-        behind = (z <= _NEAR_M).any(axis=1)
-        safe = np.where(z > _NEAR_M, z, 1.0)
-        u = k.fx * cam[..., 0] / safe + k.cx
-        v = k.fy * cam[..., 1] / safe + k.cy
-        rects: list[tuple[int, int, int, int] | None] = []
-        for b, umin, umax, vmin, vmax in zip(
-            behind, u.min(axis=1), u.max(axis=1), v.min(axis=1), v.max(axis=1), strict=True
-        ):
-            if b:
-                rects.append(window)
-                continue
-            ra = max(r0, math.floor(vmin) - _RECT_MARGIN_PX)
-            rb = min(r1, math.ceil(vmax) + _RECT_MARGIN_PX + 1)
-            ca = max(c0, math.floor(umin) - _RECT_MARGIN_PX)
-            cb = min(c1, math.ceil(umax) + _RECT_MARGIN_PX + 1)
-            rects.append((ra, rb, ca, cb) if ra < rb and ca < cb else None)
-        return rects
+        k = self._k
+        rects = np.empty((geoms.size, 4), dtype=np.int64)
+        _kernels.box_rects(
+            self.model.geom_aabb[geoms], data.geom_xpos[geoms], data.geom_xmat[geoms],
+            np.ascontiguousarray(pose[:3, :3]), np.ascontiguousarray(pose[:3, 3]),
+            k.fx, k.fy, k.cx, k.cy, _BOX_MARGIN_M, _NEAR_M, _RECT_MARGIN_PX, *window, rects,
+        )  # fmt: skip
+        return [None if r[0] < 0 else (r[0], r[1], r[2], r[3]) for r in rects.tolist()]
 
     def _moving_mask(
         self, data: mujoco.MjData, pose: np.ndarray, window: tuple[int, int, int, int]

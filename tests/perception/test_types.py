@@ -114,3 +114,37 @@ def test_value_types() -> None:
     r = PerceptionResult(status=Status.OK)
     assert r.ok and r.aoi_points.shape == (0, 3)
     assert not PerceptionResult(status=Status.NO_PLANE).ok
+
+
+def test_the_pose_check_accepts_what_np_allclose_accepts() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from perception import CameraIntrinsics, DepthFrame, PerceptionError
+
+    k = CameraIntrinsics(fx=50.0, fy=50.0, cx=3.5, cy=2.5, width=8, height=6)
+    depth = np.zeros((6, 8), dtype=np.float32)
+    rng = np.random.default_rng(1)
+    accepted = rejected = 0
+    for i in range(600):
+        t = np.eye(4)
+        t[:3, :3] = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+        if i % 3 == 1:  # a little off orthonormal, on either side of the 1e-6 tolerance
+            t[:3, :3] *= 1.0 + rng.uniform(-2e-6, 2e-6)
+        if i % 5 == 2:
+            t[:3, 0] *= -1.0  # a reflection
+        if i % 7 == 3:
+            t[3, rng.integers(0, 4)] += rng.uniform(-2e-5, 2e-5)
+        rot = t[:3, :3]
+        ok = (
+            np.allclose(rot.T @ rot, np.eye(3), atol=1e-6)
+            and np.linalg.det(rot) >= 0
+            and np.allclose(t[3], [0.0, 0.0, 0.0, 1.0])
+        )
+        try:
+            DepthFrame(depth_m=depth, intrinsics=k, world_from_camera=t, stamp_s=0.0)
+            assert ok, t
+            accepted += 1
+        except PerceptionError:
+            assert not ok, t
+            rejected += 1
+    assert accepted > 100 and rejected > 100
