@@ -1,12 +1,13 @@
 """Regenerate the benchmark tables of docs/benchmark.md and docs/figures.md from a real run.
 
-    python scripts/update_benchmark.py [--split standard] [--resume] [--skip-run]
+    python scripts/update_benchmark.py [--split large] [--resume] [--skip-run]
 
 Runs ``jarvis-mj benchmark --split SPLIT`` with every built-in variant into out/benchmark
 (``--resume`` goes on from an interrupted run; ``--skip-run`` only re-reads a finished one),
 then writes its tables between ``<!-- benchmark:begin -->`` / ``<!-- benchmark:end -->`` in
-docs/benchmark.md and the departures table (each variant's success against ``ours``, Fisher's
-test) between ``<!-- departures:begin -->`` / ``<!-- departures:end -->`` in docs/figures.md.
+docs/benchmark.md and the departures table (each variant's success and hand contacts against
+``ours``, Fisher's test, and the run's wall time) between ``<!-- departures:begin -->`` /
+``<!-- departures:end -->`` in docs/figures.md and README.md.
 Nothing is typed by hand; an incomplete run leaves both files unchanged.
 """
 
@@ -20,6 +21,10 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from jarvis_mj.batch.benchmark import format_run  # noqa: E402
+from jarvis_mj.batch.stats import fisher_p  # noqa: E402
 
 
 def _replace(path: Path, tag: str, body: str) -> None:
@@ -41,26 +46,31 @@ def departures_table(summary: dict) -> str:
         "[benchmark.md](benchmark.md) has every column):",
         "",
         "| variant | departure undone | success | 95% CI | vs ours | p (Fisher) | hand contact "
-        "| timeout | worst clearance [mm] |",
-        "|---|---|---:|---|---:|---:|---:|---:|---:|",
+        "| p (Fisher) | timeout | worst clearance [mm] |",
+        "|---|---|---:|---|---:|---:|---:|---:|---:|---:|",
     ]
+    ours_contacts = ours["outcomes"].get("hand_contact", 0)
     for v in variants:
         n = v["n"]
         diff = "-" if v is ours else f"{100 * (v['rate'] - ours['rate']):+.0f} pts"
         p = "-" if v["p_vs_ours"] is None else f"{v['p_vs_ours']:.2g}"
+        contacts = v["outcomes"].get("hand_contact", 0)
+        p_contact = "-" if v is ours else f"{fisher_p(contacts, n, ours_contacts, ours['n']):.2g}"
         worst = "-" if v["worst_clearance_m"] is None else f"{1e3 * v['worst_clearance_m']:.0f}"
         rows.append(
             f"| `{v['variant']}` | {v['departs'] or '-'} | {v['successes']}/{n} "
             f"({100 * v['rate']:.0f}%) | {100 * v['ci95'][0]:.0f}-{100 * v['ci95'][1]:.0f}% | "
-            f"{diff} | {p} | {v['outcomes'].get('hand_contact', 0)} | "
+            f"{diff} | {p} | {contacts} | {p_contact} | "
             f"{v['outcomes'].get('timeout', 0)} | {worst} |"
         )
+    if "run" in summary:
+        rows += ["", format_run(summary["run"])]
     return "\n".join(rows) + "\n"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--split", default="standard")
+    ap.add_argument("--split", default="large")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--skip-run", action="store_true")
     args = ap.parse_args()
@@ -79,8 +89,10 @@ def main() -> None:
     md = (out / "benchmark.md").read_text()
     body = md.split("\n", 1)[1].lstrip("\n")  # without its title
     _replace(ROOT / "docs" / "benchmark.md", "benchmark", body)
-    _replace(ROOT / "docs" / "figures.md", "departures", departures_table(summary))
-    print("docs/benchmark.md and docs/figures.md updated from", out)
+    table = departures_table(summary)
+    _replace(ROOT / "docs" / "figures.md", "departures", table)
+    _replace(ROOT / "README.md", "departures", table)
+    print("docs/benchmark.md, docs/figures.md and README.md updated from", out)
 
 
 if __name__ == "__main__":

@@ -15,9 +15,12 @@ JSON-lines file per variant in the output folder, then writes ``benchmark.md``,
 from __future__ import annotations
 
 import json
+import os
 import statistics
+import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -43,6 +46,7 @@ __all__ = [
     "VariantSummary",
     "builtin_splits",
     "format_benchmark",
+    "format_run",
     "iso_limits",
     "load_split",
     "plot_variants",
@@ -222,6 +226,18 @@ def iso_limits() -> str:
     return iso_limits_table(mass)
 
 
+def format_run(run: dict[str, Any]) -> str:
+    """One line: how long the invocation that wrote a summary took, and on what."""
+    minutes = run["wall_s"] / 60.0
+    workers = f"{run['workers']} workers" if run["workers"] else "a worker per core"
+    kept = run["episodes"] - run["episodes_run"]
+    resumed = f"; {kept} more kept from an earlier run" if kept else ""
+    return (
+        f"Wall time: {run['episodes_run']} episodes in {minutes:.1f} min on {run['cores']} "
+        f"cores ({workers}, {run['executor']} executor{resumed}), finished {run['finished']}."
+    )
+
+
 def run_benchmark(
     split: Split | str,
     variants: Sequence[Variant | str] | None,
@@ -257,9 +273,14 @@ def run_benchmark(
         require_matplotlib()
     out_dir.mkdir(parents=True, exist_ok=True)
     by_variant: dict[str, list[dict[str, Any]]] = {}
+    t0 = time.perf_counter()
+    kept = 0  # episodes found in the files (--resume), not run by this invocation
     for v in chosen:
         if progress:
             print(f"variant {v.name}: {split.size} episodes -> {out_dir / f'{v.name}.jsonl'}")
+        path = out_dir / f"{v.name}.jsonl"
+        if resume and path.exists():
+            kept += sum(1 for line in path.read_text().splitlines() if line.strip())
         by_variant[v.name] = run_batch(
             list(split.scenarios),
             split.episodes,
@@ -275,6 +296,16 @@ def run_benchmark(
         )
     ours = by_variant[chosen[0].name]
     summaries = [summarize_variant(v, by_variant[v.name], ours) for v in chosen]
+    total = sum(len(r) for r in by_variant.values())
+    run = {
+        "wall_s": time.perf_counter() - t0,
+        "episodes_run": max(total - kept, 0),
+        "episodes": total,
+        "workers": workers,
+        "executor": executor,
+        "cores": os.cpu_count(),
+        "finished": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
     (out_dir / "benchmark.md").write_text(
         f"# Benchmark: split `{split.name}`\n\n{split.description}\n\n"
         + format_benchmark(split, summaries)
@@ -283,7 +314,7 @@ def run_benchmark(
     )
     (out_dir / "summary.json").write_text(
         json.dumps(
-            {"split": asdict(split), "variants": [asdict(s) for s in summaries]},
+            {"split": asdict(split), "variants": [asdict(s) for s in summaries], "run": run},
             indent=2,
             sort_keys=True,
         )

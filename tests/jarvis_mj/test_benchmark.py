@@ -10,6 +10,7 @@ import pytest
 from jarvis_mj.batch.benchmark import (
     builtin_splits,
     format_benchmark,
+    format_run,
     load_split,
     summarize_variant,
 )
@@ -88,9 +89,15 @@ def test_smoke_split_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert "| variant | departs | n | success |" in md and "Success per scenario" in md
     assert (out / "success_by_variant.png").stat().st_size > 1000
     assert "tables, plots and records" in printed
+    run = summary["run"]
+    assert run["episodes_run"] == run["episodes"] == 2 * split.size and run["wall_s"] > 0
+    assert f"Wall time: {2 * split.size} episodes in" in format_run(run)
     # Resuming a finished benchmark runs nothing and gives the same tables.
     assert main([*argv, "--resume"]) == 0
     assert (out / "benchmark.md").read_text() == md
+    again = json.loads((out / "summary.json").read_text())["run"]
+    assert again["episodes_run"] == 0 and again["episodes"] == 2 * split.size
+    assert f"{2 * split.size} more kept from an earlier run" in format_run(again)
 
 
 @pytest.mark.parametrize(
