@@ -41,6 +41,8 @@ ELLIPSOID = 4
 CYLINDER = 5
 BOX = 6
 MESH = 7
+TYPES = (SPHERE, CAPSULE, ELLIPSOID, CYLINDER, BOX, MESH)
+"""The geom types these kernels cast (``mjtGeom``)."""
 
 
 @jit_inline

@@ -104,7 +104,10 @@ class WindowCaster:
         height, width = rays_optical.shape[:2]
         self._static = np.full((height, width), np.nan)
         self._static_key = b""
-        self.compiled = compiled and self.split
+        # The compiled tests know the primitives and meshes; a moving geom of another type
+        # (an SDF) leaves every moving geom to ``mj_multiRay``.
+        known = np.isin(model.geom_type[self._moving], _kernels.TYPES)
+        self.compiled = compiled and self.split and bool(known.all())
         # The compiled pass: each pixel's optical ray (x, y, 1), its x by column and y by row
         # (the same bits as ``rays_optical``), and each moving mesh's vertices and faces.
         self._xn = np.ascontiguousarray(rays_optical[0, :, 0])

@@ -206,3 +206,18 @@ def test_the_compiled_pass_equals_the_multiray_pass_through_an_approach(episode)
         np.testing.assert_array_equal(
             multi.distances(ep.data, pose, window), cam._caster.distances(ep.data, pose, window)
         )
+
+
+def test_the_kernels_geom_types_are_mujocos(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import mujoco
+
+    from jarvis_mj.sim import _raycast_kernels as kernels
+
+    g = mujoco.mjtGeom
+    names = ("SPHERE", "CAPSULE", "ELLIPSOID", "CYLINDER", "BOX", "MESH")
+    assert [getattr(kernels, n) for n in names] == [int(getattr(g, f"mjGEOM_{n}")) for n in names]
+    # A moving geom of a type the kernels do not know leaves the moving geoms to mj_multiRay.
+    model, _data, k, rays, groups = _small_scene()
+    monkeypatch.setattr(kernels, "TYPES", (kernels.SPHERE, kernels.BOX))
+    caster = WindowCaster(model, groups, rays, k, 50.0)
+    assert caster.split and not caster.compiled
