@@ -190,6 +190,18 @@ def _uncached(f: _Reader) -> list[str]:
         f"sense {f('window_uncached_sense_ms_per_cycle')} ms a cycle "
         f"({f('window_ray_cache_sense_speedup')} x the cached cast's), real-time factor "
         f"{f('window_uncached_realtime_factor')} x.",
+        *(
+            [
+                "",
+                "The same episodes with the moving geoms cast by `mj_multiRay` instead of the "
+                "compiled ray tests (`DepthCamera.set_ray_cache(True, compiled=False)`; the same "
+                f"depth): sense {f('window_multiray_sense_ms_per_cycle')} ms a cycle "
+                f"({f('window_compiled_sense_speedup')} x the compiled cast's), real-time factor "
+                f"{f('window_multiray_realtime_factor')} x.",
+            ]
+            if f.has("window_multiray_sense_ms_per_cycle")
+            else []
+        ),
     ]
 
 

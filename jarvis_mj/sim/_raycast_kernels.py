@@ -50,7 +50,7 @@ def _ray_quad(a: float, b: float, c: float) -> tuple[float, float, float]:
     """MuJoCo's ``ray_quad``: the smallest non-negative root of a x² + 2 b x + c = 0 (-1 for
     none), and both roots (-1, -1 when there are none)."""
     det = b * b - a * c
-    if det < _MINVAL:
+    if det < 0 or a < _MINVAL:  # MuJoCo 4's test (older releases: det < mjMINVAL)
         return -1.0, -1.0, -1.0
     det = math.sqrt(det)
     x0 = (-b - det) / a
@@ -304,10 +304,11 @@ def cast_mesh(
             s = -(l0 * e0 + l1 * e1 + l2 * e2) / (l0 * l0 + l1 * l1 + l2 * l2)
             q0, q1, q2 = e0 + s * l0, e1 + s * l1, e2 + s * l2
             n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
-            if n < _MINVAL:
+            if n < _MINVAL:  # mju_normalize3: multiplied by the norm's inverse
                 q0, q1, q2 = 1.0, 0.0, 0.0
             else:
-                q0, q1, q2 = q0 / n, q1 / n, q2 / n
+                inv = 1.0 / n
+                q0, q1, q2 = q0 * inv, q1 * inv, q2 * inv
             # b0 = b1 × lvec
             p0 = q1 * l2 - q2 * l1
             p1 = q2 * l0 - q0 * l2
@@ -316,7 +317,8 @@ def cast_mesh(
             if n < _MINVAL:
                 p0, p1, p2 = 1.0, 0.0, 0.0
             else:
-                p0, p1, p2 = p0 / n, p1 / n, p2 / n
+                inv = 1.0 / n
+                p0, p1, p2 = p0 * inv, p1 * inv, p2 * inv
             i, j = r - ra, c - ca
             lvs[i, j, 0], lvs[i, j, 1], lvs[i, j, 2] = l0, l1, l2
             b0s[i, j, 0], b0s[i, j, 1], b0s[i, j, 2] = p0, p1, p2

@@ -105,13 +105,27 @@ class WindowCaster:
         self._static = np.full((height, width), np.nan)
         self._static_key = b""
         # The compiled tests know the primitives and meshes; a moving geom of another type
-        # (an SDF) leaves every moving geom to ``mj_multiRay``.
-        known = np.isin(model.geom_type[self._moving], _kernels.TYPES)
-        self.compiled = compiled and self.split and bool(known.all())
-        # The compiled pass: each pixel's optical ray (x, y, 1), its x by column and y by row
-        # (the same bits as ``rays_optical``), and each moving mesh's vertices and faces.
+        # (an SDF) leaves every moving geom to ``mj_multiRay``. So does a seen geom that does
+        # not collide (contype = conaffinity = 0): ``mj_multiRay`` culls a body by the
+        # bounding volume of its colliding geoms, and misses such a geom outside it.
+        mv = self._moving  # fixed here: a geom put in a seen group later is not cast
+        known = np.isin(model.geom_type[mv], _kernels.TYPES)
+        visual = (model.geom_contype[mv] == 0) & (model.geom_conaffinity[mv] == 0)
+        self.compiled = compiled and self.split and bool(known.all()) and not visual.any()
+        # The compiled pass builds a pixel's ray from its column's x and its row's y: the rays
+        # must be the pinhole's (unit optical z), as DepthCamera makes them.
         self._xn = np.ascontiguousarray(rays_optical[0, :, 0])
         self._yn = np.ascontiguousarray(rays_optical[:, 0, 1])
+        pinhole = (
+            np.array_equal(rays_optical[:, :, 0], np.broadcast_to(self._xn, rays_optical.shape[:2]))
+            and np.array_equal(rays_optical[:, :, 1], np.broadcast_to(self._yn[:, None], rays_optical.shape[:2]))
+            and bool((rays_optical[:, :, 2] == 1.0).all())
+        )  # fmt: skip
+        self.compiled = self.compiled and pinhole
+        # mj_multiRay drops a geom whose bounding sphere lies beyond the cutoff (bodies with a
+        # bounding volume)
+        self._culled_by_cutoff = model.body_bvhadr[model.geom_bodyid] != -1
+        # The compiled pass's meshes: each moving mesh's vertices and faces.
         self._meshes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for g in self._moving:
             if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
@@ -241,16 +255,20 @@ class WindowCaster:
                 mask[ra - r0 : rb - r0, ca - c0 : cb - c0] = True
         return mask
 
-    def _visible(self, geoms: np.ndarray) -> np.ndarray:
-        """The geoms of ``geoms`` a ray cast does not skip as invisible (``ray_eliminate``:
-        a transparent geom, or a geom of a transparent material)."""
+    def _visible(self, data: mujoco.MjData, pose: np.ndarray, geoms: np.ndarray) -> np.ndarray:
+        """The geoms of ``geoms`` ``mj_multiRay`` does not skip: not transparent (the geom's
+        or its material's alpha), in a group the camera sees now, and not beyond the cutoff
+        (its bounding sphere)."""
         m = self.model
         mat = m.geom_matid[geoms]
         alpha = m.geom_rgba[geoms, 3].copy()
         own = mat >= 0
         if own.any():
             alpha[own] = m.mat_rgba[mat[own], 3]
-        return geoms[alpha != 0]
+        seen = self._geomgroup[np.clip(m.geom_group[geoms], 0, mujoco.mjNGROUP - 1)] != 0
+        gap = data.geom_xpos[geoms] - pose[:3, 3]
+        far = np.sqrt(np.einsum("ij,ij->i", gap, gap)) > self._far_m + m.geom_rbound[geoms]
+        return geoms[(alpha != 0) & seen & ~(far & self._culled_by_cutoff[geoms])]
 
     def _cast_moving_compiled(
         self,
@@ -264,7 +282,7 @@ class WindowCaster:
         (:mod:`jarvis_mj.sim._raycast_kernels`); a mesh reaching within ``_NEAR_M`` of the
         camera plane by ``mj_multiRay`` against it alone."""
         r0, r1, c0, c1 = window
-        geoms = self._visible(self._moving)
+        geoms = self._visible(data, pose, self._moving)
         if geoms.size == 0:
             return
         k = self._k

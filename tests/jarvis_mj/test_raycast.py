@@ -221,3 +221,96 @@ def test_the_kernels_geom_types_are_mujocos(monkeypatch) -> None:  # type: ignor
     monkeypatch.setattr(kernels, "TYPES", (kernels.SPHERE, kernels.BOX))
     caster = WindowCaster(model, groups, rays, k, 50.0)
     assert caster.split and not caster.compiled
+
+
+_EDGE_CASES = """
+<mujoco>
+  <worldbody>
+    <camera name="cam" pos="0 0 0" xyaxes="1 0 0 0 1 0" fovy="90"/>
+    <geom type="plane" size="9 9 .1" pos="0 0 -8" group="0"/>
+    <body name="far" pos="2.2 2.2 -2.2"><freejoint/>
+      <geom name="far_sphere" type="sphere" size=".3" group="1"/>
+    </body>
+    <body name="near" pos="0 0 -1"><freejoint/>
+      <geom name="near_box" type="box" size=".1 .1 .1" group="1"/>
+      <geom name="near_ball" type="sphere" size=".1" pos=".3 0 0" group="1"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def _edge_scene(xml: str = _EDGE_CASES):  # type: ignore[no-untyped-def]
+    import mujoco
+
+    from jarvis_mj.sim.sensors import camera_intrinsics
+
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    k = camera_intrinsics(model, "cam", 80, 80)
+    cols, rows = np.meshgrid(np.arange(80), np.arange(80))
+    rays = np.stack([(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones((80, 80))], axis=-1)
+    groups = np.array([1, 1, 0, 0, 0, 0], dtype=np.uint8)
+    pose = world_from_optical(data, model.camera("cam").id)
+    return model, data, k, rays, groups, pose
+
+
+def test_geoms_beyond_the_cutoff_and_in_unseen_groups_are_not_cast() -> None:
+    model, data, k, rays, groups, pose = _edge_scene()
+    window = (0, 80, 0, 80)
+    # the far sphere lies beyond a 3.5 m cutoff by its bounding sphere, but off-axis its
+    # hits have z-depths under 3.5 m: mj_multiRay drops it, so must the compiled pass
+    plain = WindowCaster(model, groups, rays, k, 3.5, cache=False)
+    fast = WindowCaster(model, groups, rays, k, 3.5)
+    assert fast.compiled
+    np.testing.assert_array_equal(
+        plain.distances(data, pose, window), fast.distances(data, pose, window)
+    )
+    # a moving geom put in a group the camera does not see, after the casters were made
+    plain = WindowCaster(model, groups, rays, k, 50.0, cache=False)
+    fast = WindowCaster(model, groups, rays, k, 50.0)
+    before = fast.distances(data, pose, window)
+    model.geom_group[model.geom("near_box").id] = 4
+    try:
+        a, b = plain.distances(data, pose, window), fast.distances(data, pose, window)
+    finally:
+        model.geom_group[model.geom("near_box").id] = 1
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, before)
+
+
+def test_non_colliding_seen_geoms_and_other_rays_leave_the_cast_to_mj_multiray() -> None:
+    xml = _EDGE_CASES.replace(
+        'name="near_ball" type="sphere"',
+        'name="near_ball" type="sphere" contype="0" conaffinity="0"',
+    )
+    model, data, k, rays, groups, pose = _edge_scene(xml)
+    caster = WindowCaster(model, groups, rays, k, 50.0)
+    assert caster.split and not caster.compiled  # mj_multiRay culls such a geom by its body
+    np.testing.assert_array_equal(
+        WindowCaster(model, groups, rays, k, 50.0, cache=False).distances(
+            data, pose, (0, 80, 0, 80)
+        ),
+        caster.distances(data, pose, (0, 80, 0, 80)),
+    )
+    model, data, k, rays, groups, pose = _edge_scene()
+    bent = rays.copy()
+    bent[..., 0] += 1e-3 * bent[..., 1]  # not one x per column: not a pinhole's rays
+    assert not WindowCaster(model, groups, bent, k, 50.0).compiled
+
+
+def test_a_tangent_ray_hits_as_in_mujoco() -> None:
+    import mujoco
+
+    from jarvis_mj.sim import _raycast_kernels as kernels
+
+    pos, mat, size = np.zeros(3), np.eye(3).ravel(), np.array([1.0, 0.5, 0.0])
+    lp, lv = np.empty(3), np.empty(3)
+    for kind, v in [(kernels.SPHERE, [0.0, 1.0, 0.0]), (kernels.CAPSULE, [0.0, 0.0, 1.0])]:
+        o, d = np.array([1.0, -5.0, 0.0]), np.array(v)
+        if kind == kernels.CAPSULE:
+            o = np.array([1.0, 0.0, -5.0])
+        want = mujoco.mju_rayGeom(pos, mat, size, o, d, kind)
+        got = kernels._ray_primitive.py_func(kind, pos, mat, size, o, d, lp, lv)
+        assert got == want, (kind, got, want)
