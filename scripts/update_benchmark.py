@@ -35,15 +35,16 @@ def _replace(path: Path, tag: str, body: str) -> None:
     path.write_text(pattern.sub(lambda m: m.group(1) + body + m.group(2), text))
 
 
-def departures_table(summary: dict) -> str:
-    """Markdown: one row per variant, its success and the difference from ``ours``."""
+def departures_table(summary: dict, docs: str = "") -> str:
+    """Markdown: one row per variant, its success and the difference from ``ours``
+    (``docs``: the path from the page to the docs folder, for the link)."""
     variants = summary["variants"]
     ours = variants[0]
     split = summary["split"]
     rows = [
         f"Split `{split['name']}` ({len(split['scenarios'])} scenarios x {split['episodes']} "
         f"seeds = {ours['n']} episodes per variant; `jarvis-mj benchmark`, "
-        "[benchmark.md](benchmark.md) has every column):",
+        f"[benchmark.md]({docs}benchmark.md) has every column):",
         "",
         "| variant | departure undone | success | 95% CI | vs ours | p (Fisher) | hand contact "
         "| p (Fisher) | timeout | worst clearance [mm] |",
@@ -89,9 +90,8 @@ def main() -> None:
     md = (out / "benchmark.md").read_text()
     body = md.split("\n", 1)[1].lstrip("\n")  # without its title
     _replace(ROOT / "docs" / "benchmark.md", "benchmark", body)
-    table = departures_table(summary)
-    _replace(ROOT / "docs" / "figures.md", "departures", table)
-    _replace(ROOT / "README.md", "departures", table)
+    _replace(ROOT / "docs" / "figures.md", "departures", departures_table(summary))
+    _replace(ROOT / "README.md", "departures", departures_table(summary, "docs/"))
     print("docs/benchmark.md, docs/figures.md and README.md updated from", out)
 
 
