@@ -3,7 +3,9 @@
 * :func:`aoi_window` – the pixel window an AoI box projects to, and its depth span;
 * :func:`crop_window` – that window's deprojection, depth-range, self-mask and cube test
   in one pass (replaces a valid-depth mask, ``flatnonzero``, deprojection, the rigid
-  transform and the cube test).
+  transform and the cube test);
+* :func:`crop_box` – both in one call (:func:`perception.aoi.crop_aoi_unchecked`'s; a
+  compiled call's dispatch costs microseconds on a cold cache).
 
 No input checks: :func:`perception.aoi.crop_aoi` checks, then calls these.
 """
@@ -16,15 +18,22 @@ import numpy as np
 
 from perception._jit import jit
 
+_BLOCK = 32  # pixels of a row tested together before any is listed (crop_window)
+
 
 @jit
 def crop_window(
-    sub: np.ndarray,
+    depth: np.ndarray,
     mask: np.ndarray,
     use_mask: bool,
     r0: int,
+    r1: int,
     c0: int,
-    intr: np.ndarray,
+    c1: int,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
     wfc: np.ndarray,
     lo: np.ndarray,
     hi: np.ndarray,
@@ -32,27 +41,32 @@ def crop_window(
     z_hi: float,
     stride: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Deproject the window ``sub`` (h, w) z-depths [m] whose top-left pixel is (r0, c0).
+    """Deproject the window rows ``r0:r1``, columns ``c0:c1`` of the z-depth image
+    ``depth`` (H, W) [m].
 
-    ``intr`` = (fx, fy, cx, cy); ``wfc`` the (4, 4) world_from_camera; pixels outside
-    [z_lo, z_hi] (NaN, inf, 0 included) or True in ``mask`` (when ``use_mask``) are dropped,
-    then world points outside the box [lo, hi]. Only the image pixels whose row and column
-    are multiples of ``stride`` (≥ 1) are read: the sample grid, aligned to the image, so a
-    window that moves by a pixel samples the same pixels. Returns (points (M, 3), rows (M,),
-    cols (M,)) in row-major order, rows/cols the sample-grid indices within the window (the
-    window's first sampled row and column are 0; with ``stride`` 1, the window's pixels).
+    ``fx``, ``fy``, ``cx``, ``cy``: the intrinsics; ``wfc`` the (4, 4) world_from_camera; pixels outside
+    [z_lo, z_hi] (NaN, inf, 0 included) or True in ``mask`` (H, W) (when ``use_mask``)
+    are dropped, then world points outside the box [lo, hi]. Only the image pixels whose
+    row and column are multiples of ``stride`` (≥ 1) are read: the sample grid, aligned to
+    the image, so a window that moves by a pixel samples the same pixels. Returns (points
+    (M, 3), rows (M,), cols (M,)) in row-major order, rows/cols the sample-grid indices
+    within the window (the window's first sampled row and column are 0; with ``stride`` 1,
+    the window's pixels).
 
     Each row's sampled columns in the depth range are listed first by a branch-free pass
-    (most of a window is background outside it), then deprojected; each column's ray
-    direction is computed once.
+    (most of a window is background outside it; with ``stride`` 1 a block of
+    ``_BLOCK`` pixels none of which is in the range is passed over after one vectorised
+    test), then deprojected; each column's ray direction is computed once. The image is
+    read in place (its rows are contiguous when it is), not as a copied window.
     """
-    h, w = sub.shape
+    h, w = r1 - r0, c1 - c0
     dr = (-r0) % stride  # window offset of the first sampled row / column
     dc = (-c0) % stride
-    inv_fx = 1.0 / intr[0]
-    inv_fy = 1.0 / intr[1]
-    cx, cy = intr[2], intr[3]
-    cap = (-(-(h - dr) // stride)) * (-(-(w - dc) // stride))
+    n_rows = -(-(h - dr) // stride)  # sampled rows / columns of the window
+    n_cols = -(-(w - dc) // stride)
+    inv_fx = 1.0 / fx
+    inv_fy = 1.0 / fy
+    cap = n_rows * n_cols
     pts = np.empty((cap, 3))
     rows = np.empty(cap, np.int64)
     cols = np.empty(cap, np.int64)
@@ -63,27 +77,44 @@ def crop_window(
     r20, r21, r22, t2 = wfc[2, 0], wfc[2, 1], wfc[2, 2], wfc[2, 3]
     lo0, lo1, lo2 = lo[0], lo[1], lo[2]
     hi0, hi1, hi2 = hi[0], hi[1], hi[2]
-    xs = np.empty(w)  # each column's (c + c0 - cx) / fx, the x of its ray at z = 1
-    for c in range(w):
-        xs[c] = (c + c0 - cx) * inv_fx
-    cand = np.empty(w, np.int64)
+    col0 = c0 + dc  # the image column of sample column 0
+    xs = np.empty(n_cols)  # each sampled column's (c - cx) / fx, the x of its ray at z = 1
+    for j in range(n_cols):
+        xs[j] = (col0 + j * stride - cx) * inv_fx
+    cand = np.empty(n_cols, np.int64)  # a row's sample columns in the depth range
     m = 0
-    for r in range(dr, h, stride):
-        yv = (r + r0 - cy) * inv_fy
-        row = sub[r]
+    for i in range(n_rows):
+        r = r0 + dr + i * stride  # the image row
+        yv = (r - cy) * inv_fy
+        row = depth[r]
         # the row's sampled columns in the depth range, listed without a branch; NaN fails
         # both tests, inf the upper, 0 the lower
         k = 0
-        for c in range(dc, w, stride):
-            z = row[c]
-            cand[k] = c
-            k += (z >= z_lo) & (z <= z_hi)
+        if stride == 1:
+            for b in range(0, n_cols, _BLOCK):
+                blk = row[col0 + b : col0 + min(b + _BLOCK, n_cols)]
+                hit = 0
+                for t in range(blk.shape[0]):
+                    z = blk[t]
+                    hit += (z >= z_lo) & (z <= z_hi)
+                if hit == 0:
+                    continue
+                for t in range(blk.shape[0]):
+                    z = blk[t]
+                    cand[k] = b + t
+                    k += (z >= z_lo) & (z <= z_hi)
+        else:
+            for j in range(n_cols):
+                z = row[col0 + j * stride]
+                cand[k] = j
+                k += (z >= z_lo) & (z <= z_hi)
         for t in range(k):
-            c = cand[t]
+            j = cand[t]
+            c = col0 + j * stride
             z = np.float64(row[c])
             if use_mask and mask[r, c]:
                 continue
-            xc = xs[c] * z
+            xc = xs[j] * z
             yc = yv * z
             px = r00 * xc + r01 * yc + r02 * z + t0
             if px < lo0 or px > hi0:
@@ -97,27 +128,26 @@ def crop_window(
             pts[m, 0] = px
             pts[m, 1] = py
             pts[m, 2] = pz
-            rows[m] = (r - dr) // stride
-            cols[m] = (c - dc) // stride
+            rows[m] = i
+            cols[m] = j
             m += 1
     return pts[:m].copy(), rows[:m].copy(), cols[:m].copy()
 
 
 @jit
-def aoi_window(
+def _window_of(
     box_lo: np.ndarray,
     box_hi: np.ndarray,
     wfc: np.ndarray,
-    intr: np.ndarray,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
     width: int,
     height: int,
     min_z: float,
 ) -> tuple[bool, int, int, int, int, float, float]:
-    """The pixel window (r0, r1, c0, c1) the box [box_lo, box_hi] (world) projects to,
-    clipped to the image, and the optical-depth span (z_min, z_max) of its corners.
-    ``ok`` is False when a corner is at or behind ``min_z`` (or NaN) or the window misses
-    the image. A pixel (r, c) covers [c − 0.5, c + 0.5), so the corner span is rounded
-    outward."""
+    """:func:`aoi_window` with the intrinsics as scalars."""
     z_min = math.inf
     z_max = -math.inf
     u_min = v_min = math.inf
@@ -135,8 +165,8 @@ def aoi_window(
             return False, 0, 0, 0, 0, 0.0, 0.0
         z_min = min(z_min, zc)
         z_max = max(z_max, zc)
-        u = xc * (intr[0] / zc)
-        v = yc * (intr[1] / zc)
+        u = xc * (fx / zc)
+        v = yc * (fy / zc)
         u_min, u_max = min(u_min, u), max(u_max, u)
         v_min, v_max = min(v_min, v), max(v_max, v)
     if not (
@@ -147,10 +177,66 @@ def aoi_window(
     ):
         return False, 0, 0, 0, 0, 0.0, 0.0
     # clamped in floating point first, so a corner far outside cannot overflow the ints
-    c0 = max(math.floor(min(max(u_min + intr[2] + 0.5, -1.0), width + 1.0)), 0)
-    c1 = min(math.floor(min(max(u_max + intr[2] + 0.5, -1.0), width + 1.0)) + 1, width)
-    r0 = max(math.floor(min(max(v_min + intr[3] + 0.5, -1.0), height + 1.0)), 0)
-    r1 = min(math.floor(min(max(v_max + intr[3] + 0.5, -1.0), height + 1.0)) + 1, height)
+    c0 = max(math.floor(min(max(u_min + cx + 0.5, -1.0), width + 1.0)), 0)
+    c1 = min(math.floor(min(max(u_max + cx + 0.5, -1.0), width + 1.0)) + 1, width)
+    r0 = max(math.floor(min(max(v_min + cy + 0.5, -1.0), height + 1.0)), 0)
+    r1 = min(math.floor(min(max(v_max + cy + 0.5, -1.0), height + 1.0)) + 1, height)
     if c0 >= c1 or r0 >= r1:
         return False, 0, 0, 0, 0, 0.0, 0.0
     return True, r0, r1, c0, c1, z_min, z_max
+
+
+@jit
+def aoi_window(
+    box_lo: np.ndarray,
+    box_hi: np.ndarray,
+    wfc: np.ndarray,
+    intr: np.ndarray,
+    width: int,
+    height: int,
+    min_z: float,
+) -> tuple[bool, int, int, int, int, float, float]:
+    """The pixel window (r0, r1, c0, c1) the box [box_lo, box_hi] (world) projects to,
+    clipped to the image, and the optical-depth span (z_min, z_max) of its corners.
+    ``ok`` is False when a corner is at or behind ``min_z`` (or NaN) or the window misses
+    the image. A pixel (r, c) covers [c − 0.5, c + 0.5), so the corner span is rounded
+    outward. ``intr`` = (fx, fy, cx, cy)."""
+    return _window_of(box_lo, box_hi, wfc, intr[0], intr[1], intr[2], intr[3], width, height, min_z)
+
+
+@jit
+def crop_box(
+    depth: np.ndarray,
+    mask: np.ndarray,
+    use_mask: bool,
+    center: np.ndarray,
+    half_size: np.ndarray,
+    wfc: np.ndarray,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    width: int,
+    height: int,
+    min_z: float,
+    depth_min: float,
+    depth_max: float,
+    stride: int,
+) -> tuple[bool, int, int, int, int, np.ndarray, np.ndarray, np.ndarray]:
+    """The AoI crop in one call: the window of the box ``center`` ± ``half_size``
+    (:func:`aoi_window`, ``ok`` False: out of view) and its points (:func:`crop_window`)
+    with the depths its corners span within [``depth_min``, ``depth_max``]. Returns (ok,
+    r0, r1, c0, c1, points, rows, cols)."""
+    lo = center - half_size
+    hi = center + half_size
+    ok, r0, r1, c0, c1, z_min, z_max = _window_of(lo, hi, wfc, fx, fy, cx, cy, width, height, min_z)
+    if not ok:
+        empty = np.empty(0, np.int64)
+        return False, 0, 0, 0, 0, np.empty((0, 3)), empty, empty.copy()
+    # only depths the cube can have pass (as Python's max and min pick them)
+    z_lo = z_min if z_min > depth_min else depth_min
+    z_hi = z_max if z_max < depth_max else depth_max
+    pts, rows, cols = crop_window(
+        depth, mask, use_mask, r0, r1, c0, c1, fx, fy, cx, cy, wfc, lo, hi, z_lo, z_hi, stride
+    )
+    return True, r0, r1, c0, c1, pts, rows, cols

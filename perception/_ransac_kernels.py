@@ -53,9 +53,10 @@ def _score_range(
     threshold: float,
     bar: int,
 ) -> tuple[int, np.ndarray, float]:
-    """The best of the triplet hypotheses ``idx[:, start:stop]`` that score more than
-    ``bar`` inliers ``|n·p + d| < threshold`` among the scored points ``xs``, ``ys``,
-    ``zs`` (:func:`_scored_coords`). Returns (its count, normal (3,), offset), or (``bar``,
+    """The best of the triplet hypotheses ``idx[:, start:stop]`` (non-negative, taken
+    modulo N = ``points.shape[0]``) that score more than ``bar`` inliers
+    ``|n·p + d| < threshold`` among the scored points ``xs``, ``ys``, ``zs``
+    (:func:`_scored_coords`). Returns (its count, normal (3,), offset), or (``bar``,
     zeros, 0) when none does. Ties keep the first; degenerate triplets (normalised cross
     product norm <= 1e-12) are skipped.
 
@@ -64,11 +65,14 @@ def _score_range(
     the chosen one's count is the full count, so the result is the full scoring's.
     """
     n_score = xs.shape[0]
+    n = points.shape[0]
     best = bar
     best_n = np.zeros(3)
     best_d = 0.0
     for j in range(start, stop):
-        a, b, c = idx[0, j], idx[1, j], idx[2, j]
+        # a triplet's indices modulo the points (the identity on indices below N): raw
+        # draws are reduced only for the hypotheses scored
+        a, b, c = idx[0, j] % n, idx[1, j] % n, idx[2, j] % n
         ux = points[b, 0] - points[a, 0]
         uy = points[b, 1] - points[a, 1]
         uz = points[b, 2] - points[a, 2]
@@ -442,10 +446,12 @@ def ransac_fit(
     confidence: float,
     batch: int,
 ) -> tuple[bool, np.ndarray, float, np.ndarray, int]:
-    """RANSAC over the pre-drawn ``triplets`` (3, K) with adaptive termination after each
-    ``batch`` of hypotheses, then the least-squares refit on the best one's inliers (kept
-    when it has at least as many). Returns (found, normal, offset, inliers (N,), count);
-    found is False when every triplet was degenerate."""
+    """RANSAC over the pre-drawn ``triplets`` (3, K) (non-negative point indices, taken
+    modulo N: a caller passes raw draws, only the hypotheses scored are reduced) with
+    adaptive termination after each ``batch`` of hypotheses, then the least-squares refit
+    on the best one's inliers (kept when it has at least as many). Returns (found,
+    normal, offset, inliers (N,), count); found is False when every triplet was
+    degenerate."""
     xs, ys, zs = _scored_coords(points, stride)  # once for every batch
     n_score = xs.shape[0]
     total = triplets.shape[1]

@@ -258,8 +258,7 @@ def thin_pixels(
     every direction for many pixels.
 
     Only the pixels within ``max_run`` of a measured point are read, so only those get a
-    distance and a cell of the grid (an int32 index into the distances, -1 where there is
-    no point).
+    cell of the grid (an int32 index into the distances, -1 where there is no point).
     """
     n = points.shape[0]
     out = np.zeros(n, np.bool_)
@@ -279,12 +278,16 @@ def thin_pixels(
     pad = max_run + 1
     w = c_hi - c_lo + 1 + 2 * pad
     grid = np.full((r_hi - r_lo + 1 + 2 * pad) * w, -1, np.int32)
+    # every point's distance in a branch-free loop (vectorised; the same arithmetic per
+    # point), then the grid of those around the measured ones
     dist = np.empty(n)
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    for i in range(n):
+        dx, dy = points[i, 0] - ox, points[i, 1] - oy
+        dz = points[i, 2] - oz
+        dist[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
     for i in range(n):
         if r_lo <= rows[i] <= r_hi and c_lo <= cols[i] <= c_hi:
-            dx, dy = points[i, 0] - origin[0], points[i, 1] - origin[1]
-            dz = points[i, 2] - origin[2]
-            dist[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
             grid[(rows[i] - r_lo + pad) * w + cols[i] - c_lo + pad] = i
     for i in range(n):
         if not only[i]:
@@ -807,8 +810,9 @@ def _edge_on_candidate(
             if n_rest < min_points or n_rest <= n_best:
                 break
             idx = np.flatnonzero(rest)
+            # draws % len(idx): ransac_fit reduces the triplets it scores
             found, normal, offset, inl, n_in = ransac_fit(
-                points[idx], draws % idx.shape[0], 1, threshold, confidence, batch
+                points[idx], draws, 1, threshold, confidence, batch
             )
             if not found or n_in < min_points or n_in <= n_best:
                 break
@@ -1201,10 +1205,10 @@ def _plane_rounds(
             i = idx[j]
             pts[j, 0], pts[j, 1], pts[j, 2] = points[i, 0], points[i, 1], points[i, 2]
             r_k[j], c_k[j] = rows[i], cols[i]
-        trip = draws[k] % m
         stride = max(1, -(-m // params.score_points))
+        # draws[k] % m: ransac_fit reduces the triplets it scores
         found, normal, offset, inliers, n_in = ransac_fit(
-            pts, trip, stride, threshold, params.confidence, params.batch
+            pts, draws[k], stride, threshold, params.confidence, params.batch
         )
         if not found or n_in < min_plane_inliers:
             break

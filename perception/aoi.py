@@ -41,6 +41,7 @@ __all__ = [
 ]
 
 _MIN_Z_M = 1e-6  # a corner at or behind this z [m] in the optical frame is "behind"
+_HALF_MAX = 2.0**1023  # |c| below this: c + c does not overflow
 _NO_MASK = np.zeros((1, 1), dtype=bool)
 
 
@@ -66,13 +67,20 @@ def aoi_box(
     v = hand - np.asarray(elbow, float)
     move = (offset_m / math.sqrt(v @ v)) * v
     half = np.full(3, size_m / 2)
-    lo = hi = hand + move
+    lo = hi = centre = hand + move
     if up is not None:
         rise = float(move @ up)
         capped = min(max(rise, -max_vertical_m), max_vertical_m)
         if capped != rise:
-            other = hand + move + (capped - rise) * up
+            other = centre + (capped - rise) * up
             lo, hi = np.minimum(lo, other), np.maximum(hi, other)
+            return Box(center=0.5 * (lo + hi), half_size=half + 0.5 * (hi - lo))
+    x, y, z = centre.tolist()
+    if abs(x) < _HALF_MAX and abs(y) < _HALF_MAX and abs(z) < _HALF_MAX and size_m != 0.0:
+        # the cube itself: 0.5 (c + c) is c and half + 0.5 (c - c) is half, bit for bit,
+        # for every c whose double does not overflow (not NaN, not inf) and every half but
+        # -0.0 (which + 0.0 makes 0.0)
+        return Box(center=centre, half_size=half)
     return Box(center=0.5 * (lo + hi), half_size=half + 0.5 * (hi - lo))
 
 
@@ -237,37 +245,33 @@ def crop_aoi_unchecked(
     """
     wfc = frame.world_from_camera
     k = frame.intrinsics
-    intr = np.array((k.fx, k.fy, k.cx, k.cy))
-    lo = box.center - box.half_size
-    hi = box.center + box.half_size
-    ok, r0, r1, c0, c1, z_min, z_max = _aoi_kernels.aoi_window(
-        lo, hi, wfc, intr, k.width, k.height, _MIN_Z_M
-    )
-    if not ok:
-        return None
-    # Only depths the cube can have pass (this drops the background before any
-    # arithmetic). NaN fails both comparisons, inf the upper one, 0 and negatives the lower.
-    z_lo = max(depth_min_m, z_min)
-    z_hi = min(depth_max_m, z_max)
-    mask = _NO_MASK if self_mask is None else self_mask[r0:r1, c0:c1]
     stride = 1
     if sample_spacing_m > 0.0:
         c = box.center - wfc[:3, 3]
         stride = sample_stride(float(c @ wfc[:3, 2]), k, sample_spacing_m)
-    pts, rows, cols = _aoi_kernels.crop_window(
-        frame.depth_m[r0:r1, c0:c1],
-        mask,
+    # One compiled call: the window (aoi_window), then only depths the cube can have pass
+    # (this drops the background before any arithmetic; NaN fails both comparisons, inf
+    # the upper one, 0 and negatives the lower), then the crop (crop_window).
+    ok, r0, r1, c0, c1, pts, rows, cols = _aoi_kernels.crop_box(
+        frame.depth_m,
+        _NO_MASK if self_mask is None else self_mask,
         self_mask is not None,
-        r0,
-        c0,
-        intr,
+        box.center,
+        box.half_size,
         wfc,
-        lo,
-        hi,
-        z_lo,
-        z_hi,
+        float(k.fx),
+        float(k.fy),
+        float(k.cx),
+        float(k.cy),
+        k.width,
+        k.height,
+        _MIN_Z_M,
+        float(depth_min_m),
+        float(depth_max_m),
         stride,
     )
+    if not ok:
+        return None
     return AoiCloud(points=pts, rows=rows, cols=cols, window=(r0, r1, c0, c1), stride=stride)
 
 

@@ -5,16 +5,29 @@ win, a component that cannot grow, grid cells nothing reads) and fuse passes; th
 hold them to the straightforward computation, bit for bit where the arithmetic is the same:
 ``core_component`` against ``scipy.ndimage`` (core, largest component, one-pixel growth),
 ``median_inplace`` against ``np.median``, RANSAC's early-stopping scoring against scoring
-every hypothesis in full, ``thin_pixels`` against a direct transcription of its docstring.
+every hypothesis in full (and its raw draws, reduced as they are scored, against draws
+reduced up front), ``thin_pixels`` against a direct transcription of its docstring, the
+AoI crop (one compiled call, rows read in place, blocks of background passed over) against
+the window deprojected in numpy, ``aoi_box``'s cube against its general formula.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 from scipy import ndimage
 
-from perception import _ransac_kernels, _segment_kernels
+from perception import (
+    Box,
+    CameraIntrinsics,
+    DepthFrame,
+    _aoi_kernels,
+    _ransac_kernels,
+    _segment_kernels,
+)
+from perception.aoi import aoi_box, crop_aoi_unchecked, sample_stride
 
 EIGHT = np.ones((3, 3), dtype=int)
 
@@ -201,3 +214,128 @@ def test_thin_pixels_matches_its_docstring() -> None:
         got = _segment_kernels.thin_pixels(points, rows, cols, np.zeros(3), 0.03, max_run, only)
         ref = _thin_reference(points, rows, cols, np.zeros(3), 0.03, max_run, only)
         assert np.array_equal(got, ref), case
+
+
+def test_ransac_fit_reduces_raw_draws_as_draws_reduced_up_front() -> None:
+    rng = np.random.default_rng(12)
+    for case in range(40):
+        n = int(rng.integers(3, 700))
+        points = np.column_stack([rng.uniform(-0.05, 0.05, (n, 2)), rng.normal(0, 0.002, n)])
+        points[: n // 3] = rng.uniform(-0.1, 0.1, (n // 3, 3))
+        raw = rng.integers(0, 2**31, (3, 200))  # as segment_board draws them
+        stride = 1 + case % 3
+        got = _ransac_kernels.ransac_fit(points, raw, stride, 0.005, 0.99, 32)
+        ref = _ransac_kernels.ransac_fit(points, raw % n, stride, 0.005, 0.99, 32)
+        assert got[0] == ref[0] and got[4] == ref[4], case
+        for a, b in zip(got[1:4], ref[1:4], strict=True):
+            assert np.array_equal(a, b), case
+        got_s = _ransac_kernels.score_hypotheses(points, raw, stride, 0.005)
+        ref_s = _ransac_kernels.score_hypotheses(points, raw % n, stride, 0.005)
+        assert got_s[0] == ref_s[0] and np.array_equal(got_s[1], ref_s[1]), case
+        assert got_s[2] == ref_s[2], case
+
+
+def _crop_reference(
+    depth: np.ndarray,
+    mask: np.ndarray | None,
+    k: CameraIntrinsics,
+    wfc: np.ndarray,
+    box: Box,
+    depth_min: float,
+    depth_max: float,
+    stride: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int, int, int]] | None:
+    """``crop_window``'s docstring in numpy: every sampled pixel of the window deprojected
+    with the same operations in the same order, then the depth range, the mask and the box."""
+    lo, hi = box.center - box.half_size, box.center + box.half_size
+    intr = np.array((k.fx, k.fy, k.cx, k.cy))
+    ok, r0, r1, c0, c1, z_min, z_max = _aoi_kernels.aoi_window(
+        lo, hi, wfc, intr, k.width, k.height, 1e-6
+    )
+    if not ok:
+        return None
+    z_lo, z_hi = max(depth_min, z_min), min(depth_max, z_max)
+    rs = np.arange(r0 + (-r0) % stride, r1, stride)
+    cs = np.arange(c0 + (-c0) % stride, c1, stride)
+    rr, cc = np.meshgrid(rs, cs, indexing="ij")
+    z = depth[rr, cc].astype(np.float64)
+    xc = ((cc - k.cx) * (1.0 / k.fx)) * z
+    yc = ((rr - k.cy) * (1.0 / k.fy)) * z
+    p = [wfc[i, 0] * xc + wfc[i, 1] * yc + wfc[i, 2] * z + wfc[i, 3] for i in range(3)]
+    keep = (z >= z_lo) & (z <= z_hi)
+    if mask is not None:
+        keep &= ~mask[rr, cc]
+    for i in range(3):
+        keep &= (p[i] >= lo[i]) & (p[i] <= hi[i])
+    pts = np.column_stack([p[i][keep] for i in range(3)])
+    gr, gc = np.meshgrid(np.arange(rs.size), np.arange(cs.size), indexing="ij")
+    return pts, gr[keep], gc[keep], (r0, r1, c0, c1)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the reference's inf depths
+def test_crop_matches_the_window_deprojected_in_numpy() -> None:
+    rng = np.random.default_rng(21)
+    k = CameraIntrinsics(fx=60.0, fy=58.0, cx=31.5, cy=24.0, width=64, height=48)
+    wfc = np.eye(4)
+    kinds = 0
+    for case in range(120):
+        depth = rng.uniform(0.5, 2.0, (48, 64)).astype(np.float32)
+        depth[rng.random(depth.shape) < 0.2] = rng.choice([0.0, np.nan, np.inf, -1.0])
+        if case % 4 == 0:
+            depth[:, : int(rng.integers(0, 64))] = 5.0  # background blocks
+        mask = rng.random(depth.shape) < 0.1 if case % 3 == 0 else None
+        centre = np.array([rng.uniform(-0.8, 0.8), rng.uniform(-0.6, 0.6), rng.uniform(0.7, 1.5)])
+        box = Box(center=centre, half_size=np.full(3, rng.uniform(0.05, 0.4)))
+        stride = 1 + case % 3
+        frame = DepthFrame(depth_m=depth, intrinsics=k, world_from_camera=wfc, stamp_s=0.0)
+        ref = _crop_reference(depth, mask, k, wfc, box, 0.3, 3.0, stride)
+        spacing = 0.0
+        if stride > 1:  # the stride sample_stride gives for this spacing
+            z = float(box.center @ wfc[:3, 2])
+            spacing = stride * z / np.sqrt(k.fx * k.fy)
+            assert sample_stride(z, k, spacing) == stride
+        got = crop_aoi_unchecked(frame, box, 0.3, 3.0, mask, spacing)
+        assert (got is None) == (ref is None), case
+        if got is None:
+            continue
+        kinds += got.points.shape[0] > 0
+        assert got.stride == stride and got.window == ref[3], case
+        assert np.array_equal(got.points, ref[0]), case
+        assert np.array_equal(got.rows, ref[1]) and np.array_equal(got.cols, ref[2]), case
+    assert kinds > 50
+
+
+def _aoi_box_reference(elbow, hand, size_m, offset_m, up, max_vertical_m) -> Box:
+    """``aoi_box``'s general formula: the box holding both cubes, as 0.5 (lo + hi) ±
+    half + 0.5 (hi − lo), also when the two are one."""
+    hand = np.asarray(hand, float)
+    v = hand - np.asarray(elbow, float)
+    move = (offset_m / math.sqrt(v @ v)) * v
+    half = np.full(3, size_m / 2)
+    lo = hi = hand + move
+    if up is not None:
+        rise = float(move @ up)
+        capped = min(max(rise, -max_vertical_m), max_vertical_m)
+        if capped != rise:
+            other = hand + move + (capped - rise) * up
+            lo, hi = np.minimum(lo, other), np.maximum(hi, other)
+    return Box(center=0.5 * (lo + hi), half_size=half + 0.5 * (hi - lo))
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_aoi_box_cube_is_the_general_formula() -> None:
+    rng = np.random.default_rng(4)
+    ups = (None, np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0]))
+    for case in range(3000):
+        elbow = rng.normal(size=3)
+        hand = elbow + rng.normal(size=3) * rng.choice([1e-3, 0.3, 1e3])
+        if case % 50 == 0:
+            hand[case % 3] = rng.choice([np.inf, -np.inf, np.nan, 1e308, -1.7e308])
+        up = ups[case % 3]
+        cap = float(rng.choice([0.0, 0.03, 1.0, np.inf]))
+        size = (0.2, -0.0, 0.0, 1e-300)[case % 4]
+        got = aoi_box(elbow, hand, size, 0.07, up, cap)
+        ref = _aoi_box_reference(elbow, hand, size, 0.07, up, cap)
+        for a, b in ((got.center, ref.center), (got.half_size, ref.half_size)):
+            assert np.array_equal(a, b, equal_nan=True), case
+            assert np.array_equal(np.signbit(a), np.signbit(b)), case
