@@ -53,7 +53,9 @@ def grasp_axes(
         z0, z1, z2 = centroid[0] - hand[0], centroid[1] - hand[1], centroid[2] - hand[2]
         k = z0 * x0 + z1 * x1 + z2 * x2
         z0, z1, z2 = z0 - k * x0, z1 - k * x1, z2 - k * x2
-        if math.sqrt(z0 * z0 + z1 * z1 + z2 * z2) < 1e-9:
+        # below a micron the projection is mostly rounding (its error ~1e-16 of |centroid -
+        # hand|): normalising it would leave z off orthogonal by up to ~1e-8
+        if math.sqrt(z0 * z0 + z1 * z1 + z2 * z2) < 1e-6:
             ax = np.zeros(3)  # the world axis least aligned with x
             a0, a1, a2 = abs(x0), abs(x1), abs(x2)
             ax[0 if a0 <= a1 and a0 <= a2 else (1 if a1 <= a2 else 2)] = 1.0
