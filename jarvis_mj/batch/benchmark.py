@@ -274,13 +274,10 @@ def run_benchmark(
     out_dir.mkdir(parents=True, exist_ok=True)
     by_variant: dict[str, list[dict[str, Any]]] = {}
     t0 = time.perf_counter()
-    kept = 0  # episodes found in the files (--resume), not run by this invocation
+    ran: list[int] = []  # one entry per episode this invocation runs (not kept by --resume)
     for v in chosen:
         if progress:
             print(f"variant {v.name}: {split.size} episodes -> {out_dir / f'{v.name}.jsonl'}")
-        path = out_dir / f"{v.name}.jsonl"
-        if resume and path.exists():
-            kept += sum(1 for line in path.read_text().splitlines() if line.strip())
         by_variant[v.name] = run_batch(
             list(split.scenarios),
             split.episodes,
@@ -293,13 +290,14 @@ def run_benchmark(
             address=address,
             sensing=split.sensing,
             variant=v.ref,
+            on_record=lambda _: ran.append(1),
         )
     ours = by_variant[chosen[0].name]
     summaries = [summarize_variant(v, by_variant[v.name], ours) for v in chosen]
     total = sum(len(r) for r in by_variant.values())
     run = {
         "wall_s": time.perf_counter() - t0,
-        "episodes_run": max(total - kept, 0),
+        "episodes_run": len(ran),
         "episodes": total,
         "workers": workers,
         "executor": executor,
