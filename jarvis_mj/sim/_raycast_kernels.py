@@ -181,6 +181,30 @@ def _ray_primitive(
 
 
 @jit_inline
+def _optical(
+    px: float,
+    py: float,
+    pz: float,
+    mat: np.ndarray,
+    a0: float,
+    a1: float,
+    a2: float,
+    rot: np.ndarray,
+    origin: np.ndarray,
+) -> tuple[float, float, float]:
+    """The optical-frame coordinates of geom-frame point (a0, a1, a2) of a geom at world
+    (px, py, pz) with rotation ``mat`` (9,), for a camera at ``origin`` with rotation ``rot``
+    (world_from_optical's)."""
+    w0 = px + mat[0] * a0 + mat[1] * a1 + mat[2] * a2 - origin[0]
+    w1 = py + mat[3] * a0 + mat[4] * a1 + mat[5] * a2 - origin[1]
+    w2 = pz + mat[6] * a0 + mat[7] * a1 + mat[8] * a2 - origin[2]
+    x = rot[0, 0] * w0 + rot[1, 0] * w1 + rot[2, 0] * w2
+    y = rot[0, 1] * w0 + rot[1, 1] * w1 + rot[2, 1] * w2
+    z = rot[0, 2] * w0 + rot[1, 2] * w1 + rot[2, 2] * w2
+    return x, y, z
+
+
+@jit_inline
 def _direction(xn: float, yn: float, rot: np.ndarray, v: np.ndarray) -> None:
     """The world direction of optical ray (xn, yn, 1): ``ray_directions``' element-by-element
     sum, in its order."""
@@ -263,12 +287,7 @@ def cast_mesh(
     umin, umax, vmin, vmax = np.inf, -np.inf, np.inf, -np.inf
     for i in range(nv):
         a0, a1, a2 = float(vert[i, 0]), float(vert[i, 1]), float(vert[i, 2])
-        w0 = pos[0] + mat[0] * a0 + mat[1] * a1 + mat[2] * a2 - origin[0]
-        w1 = pos[1] + mat[3] * a0 + mat[4] * a1 + mat[5] * a2 - origin[1]
-        w2 = pos[2] + mat[6] * a0 + mat[7] * a1 + mat[8] * a2 - origin[2]
-        x = rot[0, 0] * w0 + rot[1, 0] * w1 + rot[2, 0] * w2
-        y = rot[0, 1] * w0 + rot[1, 1] * w1 + rot[2, 1] * w2
-        z = rot[0, 2] * w0 + rot[1, 2] * w1 + rot[2, 2] * w2
+        x, y, z = _optical(pos[0], pos[1], pos[2], mat, a0, a1, a2, rot, origin)
         if z < near:
             return False
         us[i] = fx * x / z + cx
@@ -424,12 +443,7 @@ def box_rects(
             a1 = aabb[g, 1] + (1.0 if k & 2 else -1.0) * (aabb[g, 4] + grow_m)
             a2 = aabb[g, 2] + (1.0 if k & 1 else -1.0) * (aabb[g, 5] + grow_m)
             m = xmat[g]
-            w0 = xpos[g, 0] + m[0] * a0 + m[1] * a1 + m[2] * a2 - origin[0]
-            w1 = xpos[g, 1] + m[3] * a0 + m[4] * a1 + m[5] * a2 - origin[1]
-            w2 = xpos[g, 2] + m[6] * a0 + m[7] * a1 + m[8] * a2 - origin[2]
-            x = rot[0, 0] * w0 + rot[1, 0] * w1 + rot[2, 0] * w2
-            y = rot[0, 1] * w0 + rot[1, 1] * w1 + rot[2, 1] * w2
-            z = rot[0, 2] * w0 + rot[1, 2] * w1 + rot[2, 2] * w2
+            x, y, z = _optical(xpos[g, 0], xpos[g, 1], xpos[g, 2], m, a0, a1, a2, rot, origin)
             if z <= near:
                 behind = True
                 break
