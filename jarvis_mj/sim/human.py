@@ -494,6 +494,11 @@ class HumanScript:
         s = _min_jerk((t - self._segment_start_s) / self._duration)
         q = self._from + s * (self._to - self._from)
         done = s >= 1.0
+        if self.phase is HumanPhase.OFFERING and done:
+            # The held offer drifts and trembles about its pose; a segment that starts from it
+            # (letting go, pulling back) starts from where the hand is, drift included, so the
+            # hand's targets never jump.
+            q = self._offer_motion(q, t)
         if self._retract_after_release:
             # Let go: the hand moves back out of the robot's way.
             self._retract_after_release = False
@@ -502,6 +507,8 @@ class HumanScript:
             return q
         if self.phase is HumanPhase.REACHING and done:
             self.phase = HumanPhase.WITHHOLDING if b.withhold else HumanPhase.OFFERING
+            if self.phase is HumanPhase.OFFERING:
+                q = self._offer_motion(q, t)
         elif self._force_withdraw and self.phase is HumanPhase.OFFERING:
             self._force_withdraw = False
             self._withdrawn = True
@@ -520,11 +527,16 @@ class HumanScript:
             if t - self._segment_start_s >= self._duration + b.withdraw_hold_s:
                 self.phase = HumanPhase.REACHING
                 self._start(t, self.q_offer, self.reach_duration_s, q)
-        if self.phase is HumanPhase.OFFERING and done:
-            w = 2 * math.pi / b.drift_period_s
-            q = q + self.dq_drift * math.sin(w * (t - self._segment_start_s - self._duration))
-            if b.tremor_amplitude_m:
-                q = q + self.dq_tremor * b.tremor_amplitude_m * math.sin(2 * math.pi * 8.0 * t)
+        return q
+
+    def _offer_motion(self, q: np.ndarray, t: float) -> np.ndarray:
+        """The held offer's targets ``q`` (7,) [rad] with its drift and tremor at ``t`` [s]
+        added (the drift is zero when the offer is first held)."""
+        b = self.behaviour
+        w = 2 * math.pi / b.drift_period_s
+        q = q + self.dq_drift * math.sin(w * (t - self._segment_start_s - self._duration))
+        if b.tremor_amplitude_m:
+            q = q + self.dq_tremor * b.tremor_amplitude_m * math.sin(2 * math.pi * 8.0 * t)
         return q
 
 

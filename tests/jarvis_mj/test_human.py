@@ -93,3 +93,30 @@ def test_unreachable_offer_is_a_clear_error() -> None:
     model = build_physics().compile()
     with pytest.raises(ConfigError, match="offer_hand_pos"):
         HumanScript(model, HumanBehaviour(offer_hand_pos=(0.0, 0.0, 1.0)))
+
+
+@pytest.mark.parametrize("event", ["release", "withdraw", "forced_withdraw"])
+def test_targets_do_not_jump_when_a_drifting_offer_ends(event: str) -> None:
+    # Letting go or pulling back starts from where the drifting hand is: the targets move on
+    # smoothly (they used to drop the drift's offset at once: up to its amplitude, a 2-3 cm
+    # snap of the hand into the robot's pads as the person let go, pinch seeds 22 and 28).
+    model = build_physics().compile()
+    b = HumanBehaviour(
+        drift_amplitude_m=(0.0, 0.03, 0.02), drift_period_s=2.0, withdraw=event == "withdraw"
+    )
+    script = HumanScript(model, b)
+    dt, t = 0.002, 0.0
+    while t < 2.3:  # the reach ends at 1.8 s: a quarter period into the drift
+        q_prev = script.targets(t, gripper_to_board_m=1.0)
+        t += dt
+    assert script.phase is HumanPhase.OFFERING
+    if event == "release":
+        script.release()
+    elif event == "forced_withdraw":
+        assert script.force_withdraw()
+    q = script.targets(t, gripper_to_board_m=0.05)
+    assert script.phase is not HumanPhase.OFFERING
+    # The drift's joint speed over one step, with room: not its amplitude.
+    assert float(np.max(np.abs(q - q_prev))) < 0.01
+    q_next = script.targets(t + dt, gripper_to_board_m=0.05)
+    assert float(np.max(np.abs(q_next - q))) < 0.01
