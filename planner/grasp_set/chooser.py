@@ -345,22 +345,29 @@ class GraspChooser:
         self, frame: GraspFrame, zone: HandZone, edges: BoardEdges
     ) -> GraspFrame | None:
         """``frame`` if the chosen member's closed pads clear the hidden fingers' ``zone``
-        there (at its insertion depth, else at ``grasp_set.min_insertion_depth_m``, which it is
-        then capped to); else the next member of the last scoring (cheapest first, those out
-        and those given up skipped) whose pads clear it on this frame becomes the choice, until
+        there (at its insertion depth, else at the deepest depth that clears it down to
+        ``grasp_set.zone_min_insertion_depth_m``, which it is then capped to); else the next
+        member of the last scoring (cheapest first, those out and those given up skipped) whose pads clear it on this frame becomes the choice, until
         the next scoring (:meth:`_search` does not hold it by hysteresis); None, with
         :attr:`no_pinch`, when none does. No member is given up for it here (a member is given
         up only once latched, by the machine's ``fingers_in_the_way`` row)."""
         gs, ch = self.config.grasp_set, self._choice
         self._zone_cap = None
-        shallow = gs.min_insertion_depth_m
+        shallow = gs.zone_min_insertion_depth_m
 
         def depth_clear(f: GraspFrame, depth: float) -> float | None:
+            # The deepest pinch, down to the shallow one in ZONE_DEPTH_STEP_M steps, whose
+            # closed pads clear the zone (the footprint only shortens as the pinch does).
             if not self._overlaps(zone, edges, f, depth):
                 return depth
-            if shallow < depth and not self._overlaps(zone, edges, f, shallow):
-                return shallow
-            return None
+            if shallow >= depth or self._overlaps(zone, edges, f, shallow):
+                return None
+            d = depth - ZONE_DEPTH_STEP_M
+            while d > shallow:
+                if not self._overlaps(zone, edges, f, d):
+                    return d
+                d -= ZONE_DEPTH_STEP_M
+            return shallow
 
         d = depth_clear(frame, self._scored_depth())
         if d is not None:
@@ -521,6 +528,10 @@ swaying hand moves up to 2 cm in it; a reach 25-60 cm)."""
 ZONE_PERSIST_CYCLES = 5
 """During the approach the chosen member is given up for the hidden fingers only once the
 zone has overlapped it this many cycles in a row (a sixth of a second at 30 Hz)."""
+ZONE_DEPTH_STEP_M = 0.002
+"""A member whose closed pads would reach the hidden fingers at its depth is pinched at the
+deepest depth that clears them, tried in these steps down to
+``grasp_set.zone_min_insertion_depth_m``."""
 
 
 OBSTACLE_NOISE_SIGMAS = 3.0

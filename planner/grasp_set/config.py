@@ -26,6 +26,7 @@ _RANGES: dict[str, Range] = {
     "edge_window_s": Range(0.0, 5.0),
     "max_evaluations_blocked": Range(0, 200, integer=True),
     "min_insertion_depth_m": Range(0.0, 0.05),
+    "zone_min_insertion_depth_m": Range(0.0, 0.05),
     "min_board_points": Range(1, 10_000, integer=True),
     "min_edge_points": Range(1, 1_000, integer=True),
     "robust_rank": Range(1, 100, integer=True),
@@ -131,6 +132,17 @@ class GraspSetConfig:
             only the shallow ones, 8 more ``steep`` seeds of 120 waited blocked: the 6 cm hand
             sphere is larger than the hand). At or above ``insertion_depth_m``: no such
             fallback.
+        zone_min_insertion_depth_m: a member whose closed pads would reach the hidden
+            fingers' zone (``hand_zone``) at its depth is pinched at the deepest depth that
+            clears the zone, down to this one [m]. 0: the pads close where the 2F-85's pads
+            lie once closed, not where they are open: the outer pad box (18.9 mm along the
+            approach) spans 14.3 mm before to 4.4 mm past the pinch site open and 1.2 mm
+            before to 17.7 mm past it closed on a board (the Menagerie model,
+            ``tests/planner/test_pads_clear.py``), so with the pinch site on the edge the
+            closed outer pads lie 17.7 of their 18.9 mm on the board (the inner pads from
+            1 mm deeper on). A small board held deep (``pinch``) leaves a band of board
+            beyond the fingers narrower than the closed pads reach at 12 mm: at 12 mm 6 of
+            ``pinch`` seeds 0-29 succeed.
         wrist_branch: a member whose pre-grasp the scoring IK cannot reach from the current
             arm angles is scored again from the UR5e's other wrist branch
             (:func:`planner.grasp_set.wrist_flipped`); if it is in reach there the controller
@@ -240,6 +252,7 @@ class GraspSetConfig:
     edge_window_s: float = 0.5
     max_evaluations_blocked: int = 24
     min_insertion_depth_m: float = 0.012
+    zone_min_insertion_depth_m: float = 0.0
     wrist_branch: bool = False
     min_board_points: int = 20
     min_edge_points: int = 3
