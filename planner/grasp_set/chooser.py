@@ -346,14 +346,14 @@ class GraspChooser:
     ) -> GraspFrame | None:
         """``frame`` if the chosen member's closed pads clear the hidden fingers' ``zone``
         there (at its insertion depth, else at the deepest depth that clears it down to
-        ``grasp_set.zone_min_insertion_depth_m``, which it is then capped to); else the next
+        ``grasp_set.min_insertion_depth_m``, which it is then capped to); else the next
         member of the last scoring (cheapest first, those out and those given up skipped) whose pads clear it on this frame becomes the choice, until
         the next scoring (:meth:`_search` does not hold it by hysteresis); None, with
         :attr:`no_pinch`, when none does. No member is given up for it here (a member is given
         up only once latched, by the machine's ``fingers_in_the_way`` row)."""
         gs, ch = self.config.grasp_set, self._choice
         self._zone_cap = None
-        shallow = gs.zone_min_insertion_depth_m
+        shallow = gs.min_insertion_depth_m
 
         def depth_clear(f: GraspFrame, depth: float) -> float | None:
             # The deepest pinch, down to the shallow one in ZONE_DEPTH_STEP_M steps, whose
@@ -531,7 +531,7 @@ zone has overlapped it this many cycles in a row (a sixth of a second at 30 Hz).
 ZONE_DEPTH_STEP_M = 0.002
 """A member whose closed pads would reach the hidden fingers at its depth is pinched at the
 deepest depth that clears them, tried in these steps down to
-``grasp_set.zone_min_insertion_depth_m``."""
+``grasp_set.min_insertion_depth_m``."""
 
 
 OBSTACLE_NOISE_SIGMAS = 3.0

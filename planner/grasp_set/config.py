@@ -26,7 +26,6 @@ _RANGES: dict[str, Range] = {
     "edge_window_s": Range(0.0, 5.0),
     "max_evaluations_blocked": Range(0, 200, integer=True),
     "min_insertion_depth_m": Range(0.0, 0.05),
-    "zone_min_insertion_depth_m": Range(0.0, 0.05),
     "min_board_points": Range(1, 10_000, integer=True),
     "min_edge_points": Range(1, 1_000, integer=True),
     "robust_rank": Range(1, 100, integer=True),
@@ -116,33 +115,31 @@ class GraspSetConfig:
             those turned further (±30°) clear it: with 8, ``steep`` seeds 1002 and 1027 waited
             all episode with every scored member blocked; with 24 both succeed. Typical offers
             stop at 8 (the cost of the search is unchanged there).
-        min_insertion_depth_m: a member blocked at ``insertion_depth_m`` (the open fingers
-            within ``contact_min_distance_m`` + ``blocked_margin_m`` of the perceived hand) is
-            scored again with the TCP only this far past the edge [m]; if that clears the hand
-            it is in, ranked after the members at full depth of the same cost, and the
-            controller inserts it only so far. 12 mm: the fingertip pad (the Menagerie 2F-85's
-            outer pad box, 18.8 mm along the approach, reaching 4.4 mm beyond the pinch site)
-            lies 16 of its 19 mm on the board (at 20 mm all of it, and 6 mm of the inner pad).
-            A small board held near its edge left every member blocked by a few millimetres
-            (``steep`` seeds 1027 and 5013 waited all episode). The shallow pinch must also
-            keep ``contact_min_distance_m`` from the perceived hand with the gripper closed
+        min_insertion_depth_m: the shallowest pinch [m]. A member blocked at
+            ``insertion_depth_m`` (the open fingers within ``contact_min_distance_m`` +
+            ``blocked_margin_m`` of the perceived hand) is scored again with the TCP halfway
+            to this depth past the edge, then at this depth; the deeper that clears the hand
+            is in, ranked after the members at full depth of the same cost, and the
+            controller inserts it only so far. A member whose closed pads would reach the
+            hidden fingers' zone (``hand_zone``) is pinched at the deepest depth that clears
+            the zone, down to this one. 0: the pads are judged where the 2F-85's pads lie once
+            closed, not where they are open: the outer pad box (18.9 mm along the approach)
+            spans 14.3 mm before to 4.4 mm past the pinch site open and 1.2 mm before to
+            17.7 mm past it closed on a board (the Menagerie model,
+            ``tests/planner/test_pads_clear.py``), so with the pinch site on the edge the
+            closed outer pads lie 17.7 of their 18.9 mm on the board (the inner pads from
+            1 mm deeper on). At 12 mm (the earlier default, chosen from the open pads) a
+            small board held deep (``pinch``) left no band beyond the fingers wide enough:
+            6 of ``pinch`` seeds 0-29 succeeded. A small board held near its edge left
+            every member blocked by a few millimetres (``steep`` seeds 1027 and 5013 waited
+            all episode at 20 mm). The shallow pinch must also keep ``contact_min_distance_m``
+            from the perceived hand with the gripper closed
             (:meth:`planner.grasp_set.GraspSetSearch.score`): beside the hand the closing pads
             reach where the person's fingers lie under the board, unseen (without that check
             a pad closed on a finger in ``withdraw`` seed 1014; with it for every member, not
             only the shallow ones, 8 more ``steep`` seeds of 120 waited blocked: the 6 cm hand
             sphere is larger than the hand). At or above ``insertion_depth_m``: no such
             fallback.
-        zone_min_insertion_depth_m: a member whose closed pads would reach the hidden
-            fingers' zone (``hand_zone``) at its depth is pinched at the deepest depth that
-            clears the zone, down to this one [m]. 0: the pads close where the 2F-85's pads
-            lie once closed, not where they are open: the outer pad box (18.9 mm along the
-            approach) spans 14.3 mm before to 4.4 mm past the pinch site open and 1.2 mm
-            before to 17.7 mm past it closed on a board (the Menagerie model,
-            ``tests/planner/test_pads_clear.py``), so with the pinch site on the edge the
-            closed outer pads lie 17.7 of their 18.9 mm on the board (the inner pads from
-            1 mm deeper on). A small board held deep (``pinch``) leaves a band of board
-            beyond the fingers narrower than the closed pads reach at 12 mm: at 12 mm 6 of
-            ``pinch`` seeds 0-29 succeed.
         wrist_branch: a member whose pre-grasp the scoring IK cannot reach from the current
             arm angles is scored again from the UR5e's other wrist branch
             (:func:`planner.grasp_set.wrist_flipped`); if it is in reach there the controller
@@ -251,8 +248,7 @@ class GraspSetConfig:
     max_evaluations: int = 8
     edge_window_s: float = 0.5
     max_evaluations_blocked: int = 24
-    min_insertion_depth_m: float = 0.012
-    zone_min_insertion_depth_m: float = 0.0
+    min_insertion_depth_m: float = 0.0
     wrist_branch: bool = False
     min_board_points: int = 20
     min_edge_points: int = 3

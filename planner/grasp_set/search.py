@@ -239,12 +239,17 @@ class GraspSetSearch:
             # The open fingers would straddle the board too near the hand: a shallower
             # pinch of the same edge is in if it clears the hand with the pads open, and
             # closed (beside the hand the person's fingers under the board, unseen, lie
-            # where the closing pads go: withdraw seed 1014; see the config).
-            pose_s = grasp_tcp_pose(frame.position, frame.rotation, shallow, self.axes)
-            q_s, res_s = self._ik(q_pre, pose_s[:3, 3], pose_s[:3, :3], gs.ik_grasp_iterations)
-            clear_s = self._clearance(q_s)
-            if clear_s >= limit and self._closed_clearance(q_s) >= cfg.contact_min_distance_m:
-                q, res, clear, depth = q_s, res_s, clear_s, shallow
+            # where the closing pads go: withdraw seed 1014; see the config). Halfway
+            # first, then the shallowest: the deeper of the two that clears.
+            for depth_s in _shallower(depth, shallow):
+                pose_s = grasp_tcp_pose(frame.position, frame.rotation, depth_s, self.axes)
+                q_s, res_s = self._ik(
+                    q_pre, pose_s[:3, 3], pose_s[:3, :3], gs.ik_grasp_iterations
+                )
+                clear_s = self._clearance(q_s)
+                if clear_s >= limit and self._closed_clearance(q_s) >= cfg.contact_min_distance_m:
+                    q, res, clear, depth = q_s, res_s, clear_s, depth_s
+                    break
             else:  # the scratch state back at the full-depth grasp
                 d.qpos[self.arm_qpos] = q
                 mujoco.mj_kinematics(self.model, d)
@@ -301,3 +306,10 @@ class GraspSetSearch:
 def _dist(a: np.ndarray, b: np.ndarray) -> float:
     """|a - b| for (3,) arrays [m]."""
     return math.sqrt(float((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2))
+
+
+def _shallower(depth: float, shallow: float) -> tuple[float, ...]:
+    """The shallower insertions [m] a member blocked at ``depth`` is scored at, deepest first:
+    halfway to ``shallow`` (when that is a millimetre or more from both), then ``shallow``."""
+    mid = 0.5 * (depth + shallow)
+    return (mid, shallow) if mid - shallow >= 1e-3 else (shallow,)
