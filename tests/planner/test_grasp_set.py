@@ -365,8 +365,8 @@ def _score_with_hand(c, member: GraspMember, frame: GraspFrame, center: np.ndarr
 
 def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller) -> None:
     """With the hand so near the edge that the open fingers at ``insertion_depth_m`` come
-    within the contact limit of it, the same pinch only ``grasp_set.min_insertion_depth_m``
-    past the edge is in (and clears the hand); without the fallback it is blocked; a hand
+    within the contact limit of it, the same pinch halfway to ``grasp_set.min_insertion_depth_m``
+    past the edge, or only that far, is in (and clears the hand); without the fallback it is blocked; a hand
     farther away gets the full depth."""
     assert SHALLOW < DEPTH  # on by default
     full_only = make_controller(
@@ -395,11 +395,12 @@ def test_a_member_blocked_by_the_hand_at_full_depth_pinches_shallower(controller
             assert s.excluded == "blocked" and s.insertion_depth_m == DEPTH
             continue
         fallbacks += 1
-        assert s.insertion_depth_m == shallow
+        # Halfway to the shallowest pinch, else the shallowest: the deeper that clears.
+        assert s.insertion_depth_m in (0.5 * (DEPTH + shallow), shallow)
         assert s.grasp_clearance_m >= limit > ref.grasp_clearance_m
         assert s.residual_m <= CFG.grasp_set.reach_tolerance_m
         # Its TCP is where the shallower pinch puts it.
-        pose = grasp_tcp_pose(frame.position, frame.rotation, shallow, AXES)
+        pose = grasp_tcp_pose(frame.position, frame.rotation, s.insertion_depth_m, AXES)
         d = full_only.grasp_set.search.data
         d.qpos[full_only.grasp_set.search.arm_qpos] = s.q
         mujoco.mj_kinematics(full_only.grasp_set.search.model, d)

@@ -231,12 +231,33 @@ def test_an_offer_whose_hidden_fingers_reach_the_pads_is_not_approached() -> Non
     assert Phase.APPROACH in phases and depth == pytest.approx(0.02)
     # The hand 4 cm nearer the far edge (a board held deep): the fingers under the board
     # (0.365 hand lengths past the palm centre, 1.5 cm margin) reach 3.6 cm from the edge, where
-    # even the shallow pinch's closed pads (1.2 + 1.8 + 0.6 cm) close: it waits, no pinch.
+    # even the shallowest pinch's closed pads (0 + 1.8 + 0.3 cm) close: it waits, no pinch.
     phases, wait, _ = _run_offer(True, 0.04)
     assert phases == {Phase.WAIT} and wait == "grasp_set_no_pinch"
     # Without the hand model it goes in.
     phases, _, _ = _run_offer(False, 0.04)
     assert Phase.APPROACH in phases
+
+
+def test_a_board_held_deeper_is_pinched_at_the_deepest_depth_that_clears_the_fingers() -> None:
+    # The hand nearer the far edge step by step: the pinch goes in as deep as the closed pads
+    # clear the zone (in ZONE_DEPTH_STEP_M steps), never deeper, down to the shallowest.
+    from planner.grasp_set.chooser import ZONE_DEPTH_STEP_M
+
+    depths = []
+    for shift in (0.0, 0.02, 0.025, 0.03, 0.035):
+        phases, _, depth = _run_offer(True, shift)
+        assert Phase.APPROACH in phases
+        depths.append(depth)
+    assert depths[0] == pytest.approx(0.02)
+    assert all(b < a for a, b in zip(depths, depths[1:], strict=False))
+    assert all(d >= GraspSetConfig().min_insertion_depth_m for d in depths)
+    # Graded: depths between the full and the shallowest, on the steps' grid.
+    inner = [d for d in depths if 0.0 < d < 0.02]
+    assert len(inner) >= 3
+    for d in inner:
+        steps = (0.02 - d) / ZONE_DEPTH_STEP_M
+        assert steps == pytest.approx(round(steps), abs=1e-6)
 
 
 def test_the_straight_in_backs_off_once_the_fingers_have_been_in_the_way_a_while() -> None:
