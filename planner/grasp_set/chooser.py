@@ -328,8 +328,10 @@ class GraspChooser:
     ) -> bool | None:
         """Whether the closed pads of the grasp ``frame`` (the latched target, at the chosen
         member's insertion depth) reach the hidden fingers' zone of this frame and the last
-        :data:`HAND_ZONE_WINDOW_S`; None when this frame gives no zone (no board, no
-        skeleton, the model off, the thumb not seen)."""
+        :data:`HAND_ZONE_WINDOW_S` at every depth down to ``grasp_set.min_insertion_depth_m``
+        (where a shallower one clears it, the member's depth is capped to it and this is
+        False); None when this frame gives no zone (no board, no skeleton, the model off, the
+        thumb not seen)."""
         edges = self.edges_of(result, tcp_p, tcp_r)
         if edges is None or edges.hand_zone is None or not edges.hand_zone.thumb_seen:
             # Near the board the gripper hides the thumb (its own points are dropped with
@@ -339,7 +341,34 @@ class GraspChooser:
         zone = self._zone_over_frames(edges.hand_zone, edges, t)
         if zone is None:
             return None
-        return self._overlaps(zone, edges, frame, self.insertion_depth_m)
+        depth = self.insertion_depth_m
+        if not self._overlaps(zone, edges, frame, depth):
+            return False
+        # A shallower pinch of the same member that clears them is taken instead (the cap
+        # only falls while the member stands: the straight-in stops shorter, no back-off).
+        d = self._deepest_clear(zone, edges, frame, depth)
+        if d is None:
+            return True
+        self._zone_cap = d
+        return False
+
+    def _deepest_clear(
+        self, zone: HandZone, edges: BoardEdges, frame: GraspFrame, depth: float
+    ) -> float | None:
+        """The deepest insertion [m], from ``depth`` down to ``grasp_set.min_insertion_depth_m``
+        in :data:`ZONE_DEPTH_STEP_M` steps, at which the closed pads of a grasp at ``frame``
+        clear ``zone`` (the footprint only shortens as the pinch does); None when none does."""
+        shallow = self.config.grasp_set.min_insertion_depth_m
+        if not self._overlaps(zone, edges, frame, depth):
+            return depth
+        if shallow >= depth or self._overlaps(zone, edges, frame, shallow):
+            return None
+        d = depth - ZONE_DEPTH_STEP_M
+        while d > shallow:
+            if not self._overlaps(zone, edges, frame, d):
+                return d
+            d -= ZONE_DEPTH_STEP_M
+        return shallow
 
     def _clear_of_fingers(
         self, frame: GraspFrame, zone: HandZone, edges: BoardEdges
@@ -347,29 +376,14 @@ class GraspChooser:
         """``frame`` if the chosen member's closed pads clear the hidden fingers' ``zone``
         there (at its insertion depth, else at the deepest depth that clears it down to
         ``grasp_set.min_insertion_depth_m``, which it is then capped to); else the next
-        member of the last scoring (cheapest first, those out and those given up skipped) whose pads clear it on this frame becomes the choice, until
-        the next scoring (:meth:`_search` does not hold it by hysteresis); None, with
-        :attr:`no_pinch`, when none does. No member is given up for it here (a member is given
-        up only once latched, by the machine's ``fingers_in_the_way`` row)."""
-        gs, ch = self.config.grasp_set, self._choice
+        member of the last scoring (cheapest first, those out and those given up skipped)
+        whose pads clear it on this frame becomes the choice, until the next scoring
+        (:meth:`_search` does not hold it by hysteresis); None, with :attr:`no_pinch`, when
+        none does. No member is given up for it here (a member is given up only once latched,
+        by the machine's ``fingers_in_the_way`` row)."""
+        ch = self._choice
         self._zone_cap = None
-        shallow = gs.min_insertion_depth_m
-
-        def depth_clear(f: GraspFrame, depth: float) -> float | None:
-            # The deepest pinch, down to the shallow one in ZONE_DEPTH_STEP_M steps, whose
-            # closed pads clear the zone (the footprint only shortens as the pinch does).
-            if not self._overlaps(zone, edges, f, depth):
-                return depth
-            if shallow >= depth or self._overlaps(zone, edges, f, shallow):
-                return None
-            d = depth - ZONE_DEPTH_STEP_M
-            while d > shallow:
-                if not self._overlaps(zone, edges, f, d):
-                    return d
-                d -= ZONE_DEPTH_STEP_M
-            return shallow
-
-        d = depth_clear(frame, self._scored_depth())
+        d = self._deepest_clear(zone, edges, frame, self._scored_depth())
         if d is not None:
             self._zone_cap = d if d < self._scored_depth() else None
             return frame
@@ -385,7 +399,7 @@ class GraspChooser:
                 if math.isfinite(score.insertion_depth_m)
                 else self.config.insertion_depth_m
             )
-            d = depth_clear(f, full)
+            d = self._deepest_clear(zone, edges, f, full)
             if d is None:
                 continue
             ch.member, ch.cost = m, score.cost

@@ -243,9 +243,7 @@ class GraspSetSearch:
             # first, then the shallowest: the deeper of the two that clears.
             for depth_s in _shallower(depth, shallow):
                 pose_s = grasp_tcp_pose(frame.position, frame.rotation, depth_s, self.axes)
-                q_s, res_s = self._ik(
-                    q_pre, pose_s[:3, 3], pose_s[:3, :3], gs.ik_grasp_iterations
-                )
+                q_s, res_s = self._ik(q_pre, pose_s[:3, 3], pose_s[:3, :3], gs.ik_grasp_iterations)
                 clear_s = self._clearance(q_s)
                 if clear_s >= limit and self._closed_clearance(q_s) >= cfg.contact_min_distance_m:
                     q, res, clear, depth = q_s, res_s, clear_s, depth_s
