@@ -80,9 +80,12 @@ class SafetyMonitor:
                 if row[i] > min(best, reach):
                     break
                 dist = mujoco.mj_geomDistance(m, d, gid, hl[i], reach, self._fromto)
-                if dist < best:
+                # At or beyond ``reach`` MuJoCo returns ``reach`` and leaves ``fromto`` as it
+                # was (another pair's witness, up to a metre away: its "speed" was the arm's
+                # turn times that lever, 1.5 m/s where the geom moved at 0.1).
+                if dist < min(best, reach):
                     best, point = dist, self._fromto[:3].copy()
-            if point is None or best > reach:
+            if point is None:
                 continue
             speed = self.point_speed(gid, point)
             for radius in NEAR_DISTANCES_M:

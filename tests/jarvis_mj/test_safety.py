@@ -70,3 +70,26 @@ def test_iso_limits() -> None:
         "wrist_3_link"))  # fmt: skip
     mass = robot_effective_mass_kg(ep.model, "robot/", "robot/gripper/", ("board/board",))
     assert arm / 2 < mass < arm / 2 + 2.0  # the 2F-85 is about 1 kg, the board 30 g
+
+
+def test_every_speed_is_taken_at_a_point_on_the_robot_geom() -> None:
+    # noisy_depth seed 1001 approaches again with its wrist beside the person at 17-30 cm, where
+    # some geom pairs lie within 30 cm by their bounding spheres but not in fact: the monitor
+    # once took those pairs' stale witness (a metre off the geom) and read 1.5 m/s.
+    ep = build_episode("noisy_depth", 1001)
+    mon = ep.scorer.safety
+    m, d = ep.model, ep.data
+    orig = mon.point_speed
+    worst = [0.0]
+
+    def checked(gid: int, point: np.ndarray) -> float:
+        worst[0] = max(
+            worst[0], float(np.linalg.norm(point - d.geom_xpos[gid])) - m.geom_rbound[gid]
+        )
+        return orig(gid, point)
+
+    mon.point_speed = checked  # type: ignore[method-assign]
+    result = ep.run()
+    assert worst[0] <= 1e-6
+    assert result.peak_speed_within_30cm_m_s is not None
+    assert result.peak_speed_within_30cm_m_s < 0.6

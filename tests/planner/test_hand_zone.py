@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -250,7 +251,7 @@ def test_a_board_held_deeper_is_pinched_at_the_deepest_depth_that_clears_the_fin
         assert Phase.APPROACH in phases
         depths.append(depth)
     assert depths[0] == pytest.approx(0.02)
-    assert all(b < a for a, b in zip(depths, depths[1:], strict=False))
+    assert all(b < a for a, b in itertools.pairwise(depths))
     assert all(d >= GraspSetConfig().min_insertion_depth_m for d in depths)
     # Graded: depths between the full and the shallowest, on the steps' grid.
     inner = [d for d in depths if 0.0 < d < 0.02]
