@@ -44,6 +44,7 @@ _RANGES: dict[str, Range] = {
     "pregrasp_tolerance_m": Range(1e-4, 0.1),
     "pregrasp_tolerance_deg": Range(0.01, 45.0),
     "grasp_tolerance_m": Range(1e-4, 0.05),
+    "grasp_settle_m": Range(1e-4, 0.05),
     "grasp_tolerance_deg": Range(0.01, 20.0),
     "perception_timeout_s": Range(0.0, 10.0, lo_open=True),
     "obstacle_memory_s": Range(0.0, 30.0),
@@ -106,6 +107,13 @@ class ControllerConfig:
         pregrasp_tolerance_m, pregrasp_tolerance_deg: "reached" for waypoints (pre-grasp,
             hold, ready) [m], [deg].
         grasp_tolerance_m, grasp_tolerance_deg: "reached" for the grasp pose [m], [deg].
+        grasp_settle_m: the pads close only once the TCP where the arm's joint encoders put it
+            is this near the grasp pose too [m] (the position servos lag the command by
+            about 0.2 s: reached on the command, the arm was still 12-16 mm short and moving
+            in at 60-70 mm/s, so the pads closed while it went on in, on a board the person
+            pushed toward them: ``pinch`` seed 79 closed a pad on a finger so). 6 mm: about
+            the servo lag behind a board swaying at 30 mm/s, so a swaying offer is closed on
+            at most that far off.
         perception_timeout_s: no valid perception this long in APPROACH/GRASP → BACK_OFF [s].
         obstacle_memory_s: the last perceived obstacle is kept this long without news [s].
         withdraw_distance_m: a latched grasp is abandoned (``withdrawn``) when the tracked
@@ -207,6 +215,7 @@ class ControllerConfig:
     pregrasp_tolerance_m: float = 0.01
     pregrasp_tolerance_deg: float = 5.0
     grasp_tolerance_m: float = 0.002
+    grasp_settle_m: float = 0.006
     grasp_tolerance_deg: float = 2.0
     perception_timeout_s: float = 0.5
     obstacle_memory_s: float = 1.0

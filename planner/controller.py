@@ -241,7 +241,11 @@ class HandoffController:
         speed = (
             math.inf if self._prev_driver is None else abs(driver - self._prev_driver) / cfg.dt_s
         )
-        machine.step(Cycle(t, tcp_p, tcp_r.copy(), driver, speed))
+        # Where the arm is (its encoders), for the close: from the approach on, which may
+        # enter GRASP this very cycle.
+        near = machine.phase in (Phase.APPROACH, Phase.GRASP)
+        arm_tcp = self.ik.arm_tcp_position(qm[:6]) if near else None
+        machine.step(Cycle(t, tcp_p, tcp_r.copy(), driver, speed, arm_tcp))
         self._prev_driver = driver
         phase = machine.phase
         if cfg.open_loop:

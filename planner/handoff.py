@@ -62,10 +62,12 @@ class Cycle:
 
     Attributes:
         t: time [s].
-        tcp_p: (3,) measured TCP position, world [m].
-        tcp_r: (3, 3) measured TCP rotation, world.
+        tcp_p: (3,) TCP position at the commanded arm angles, world [m].
+        tcp_r: (3, 3) TCP rotation at the commanded arm angles, world.
         driver: gripper driver joint angle [rad].
         driver_speed: |d driver / dt| since the last cycle [rad/s] (inf on the first).
+        arm_tcp_p: (3,) the TCP where the arm's joint encoders put it, world [m] (the servos
+            lag the command); None when not computed (outside APPROACH and GRASP).
     """
 
     t: float
@@ -73,6 +75,7 @@ class Cycle:
     tcp_r: np.ndarray
     driver: float
     driver_speed: float
+    arm_tcp_p: np.ndarray | None = None
 
 
 class GraspAlternatives(Protocol):
@@ -480,8 +483,11 @@ class HandoffMachine:
         return since is not None and k.t - since >= FINGERS_PERSIST_S
 
     def guard_at_grasp(self, k: Cycle) -> bool:
-        """The TCP is within the grasp tolerances of the grasp pose."""
-        return self.reached(k, tight=True)
+        """The TCP is within the grasp tolerances of the grasp pose, and the arm (its joint
+        encoders) within ``grasp_settle_m`` of it: the pads close on an arm that has arrived."""
+        if not self.reached(k, tight=True):
+            return False
+        return k.arm_tcp_p is None or norm(k.arm_tcp_p - self.goal_p) <= self.config.grasp_settle_m
 
     def guard_gripper_stopped(self, k: Cycle) -> bool:
         """CLOSE has lasted ``close_min_s`` and the driver joint has stopped."""

@@ -225,6 +225,7 @@ class ArmIK:
         arm_ids = [model.joint(j).id for j in arm_joints]
         grip_ids = [model.joint(j).id for j in gripper_joints]
         self.arm_qpos = np.array([model.jnt_qposadr[j] for j in arm_ids])
+        self._fk_data: mujoco.MjData | None = None  # arm_tcp_position's scratch
         self.arm_dof = np.array([model.jnt_dofadr[j] for j in arm_ids])
         self.arm_range = np.array([model.jnt_range[j] for j in arm_ids])
         self._arm_lo, self._arm_hi = self.arm_range[:, 0].copy(), self.arm_range[:, 1].copy()
@@ -298,6 +299,16 @@ class ArmIK:
         """Forward kinematics at arm angles ``q_arm`` (6,) [rad] (after writing obstacles)."""
         self._q[self.arm_qpos] = q_arm
         self.configuration.update(self._q)
+
+    def arm_tcp_position(self, q_arm: np.ndarray) -> np.ndarray:
+        """TCP position (3,) [m] at arm angles ``q_arm`` (6,) [rad] (the measured ones: where
+        the arm is, not where it is commanded), from a scratch copy of the model's data."""
+        fk = self._fk_data
+        if fk is None:
+            fk = self._fk_data = mujoco.MjData(self.model)
+        fk.qpos[self.arm_qpos] = q_arm
+        mujoco.mj_kinematics(self.model, fk)
+        return fk.site_xpos[self.site_id].copy()
 
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Current TCP position (3,) [m] and rotation (3, 3) from the last kinematics."""
