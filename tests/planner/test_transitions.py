@@ -115,3 +115,19 @@ def test_stalled_needs_no_progress_for_the_timeout() -> None:
     assert not m.stalled(_cycle(0.0))
     assert not m.stalled(_cycle(cfg.unreachable_timeout_s))
     assert m.stalled(_cycle(cfg.unreachable_timeout_s + 0.01))
+
+
+def test_the_pads_close_only_once_the_arm_has_arrived_too() -> None:
+    # The command at the grasp pose, the lagging arm (its encoders) not yet: no close.
+    cfg = ControllerConfig()
+    m = _machine()
+    m.goal_p, m.goal_r = np.array(cfg.ready_position_m), np.eye(3)
+    at = _cycle(1.0)
+    assert m.guard_at_grasp(at)  # no encoder reading: the command alone, as before
+    for lag, closes in ((0.012, False), (cfg.grasp_settle_m + 1e-4, False), (0.004, True)):
+        arm = m.goal_p + np.array([0.0, 0.0, lag])
+        k = Cycle(1.0, at.tcp_p, at.tcp_r, 0.0, 0.0, arm)
+        assert m.guard_at_grasp(k) is closes, lag
+    # The arm there but not the command: no close either.
+    off = Cycle(1.0, m.goal_p + np.array([0.01, 0.0, 0.0]), np.eye(3), 0.0, 0.0, m.goal_p)
+    assert not m.guard_at_grasp(off)
