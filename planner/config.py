@@ -108,12 +108,13 @@ class ControllerConfig:
             hold, ready) [m], [deg].
         grasp_tolerance_m, grasp_tolerance_deg: "reached" for the grasp pose [m], [deg].
         grasp_settle_m: the pads close only once the TCP where the arm's joint encoders put it
-            is this near the grasp pose too [m] (the position servos lag the command by
-            about 0.2 s: reached on the command, the arm was still 12-16 mm short and moving
-            in at 60-70 mm/s, so the pads closed while it went on in, on a board the person
-            pushed toward them: ``pinch`` seed 79 closed a pad on a finger so). 6 mm: about
-            the servo lag behind a board swaying at 30 mm/s, so a swaying offer is closed on
-            at most that far off.
+            is no more than this short of the grasp pose along the approach [m] (the position
+            servos lag the command by about 0.2 s: reached on the command, the arm was still
+            12-16 mm short and moving in at 60-70 mm/s, so the pads closed while it went on
+            in, on a board the person pushed toward them: ``pinch`` seed 79 closed a pad on a
+            finger so). Along the approach only: behind a board swaying across it the arm
+            lags sideways too, and required there as well 4 of ``drift`` seeds 1000-1019
+            stalled in GRASP. 6 mm: about the servo lag behind a board swaying at 30 mm/s.
         perception_timeout_s: no valid perception this long in APPROACH/GRASP → BACK_OFF [s].
         obstacle_memory_s: the last perceived obstacle is kept this long without news [s].
         withdraw_distance_m: a latched grasp is abandoned (``withdrawn``) when the tracked

@@ -484,10 +484,16 @@ class HandoffMachine:
 
     def guard_at_grasp(self, k: Cycle) -> bool:
         """The TCP is within the grasp tolerances of the grasp pose, and the arm (its joint
-        encoders) within ``grasp_settle_m`` of it: the pads close on an arm that has arrived."""
+        encoders) no more than ``grasp_settle_m`` short of it along the approach: the pads
+        close on an arm that will not go on in much farther while they close (lagging a
+        board that sways across or toward the robot, it may be off the pose otherwise)."""
         if not self.reached(k, tight=True):
             return False
-        return k.arm_tcp_p is None or norm(k.arm_tcp_p - self.goal_p) <= self.config.grasp_settle_m
+        if k.arm_tcp_p is None:
+            return True
+        ax = self.axes
+        inward = ax.approach_sign * self.goal_r[:, ax.approach]
+        return float((self.goal_p - k.arm_tcp_p) @ inward) <= self.config.grasp_settle_m
 
     def guard_gripper_stopped(self, k: Cycle) -> bool:
         """CLOSE has lasted ``close_min_s`` and the driver joint has stopped."""

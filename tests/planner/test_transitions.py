@@ -118,16 +118,25 @@ def test_stalled_needs_no_progress_for_the_timeout() -> None:
 
 
 def test_the_pads_close_only_once_the_arm_has_arrived_too() -> None:
-    # The command at the grasp pose, the lagging arm (its encoders) not yet: no close.
+    # The command at the grasp pose, the lagging arm (its encoders) still short of it along
+    # the approach: no close.
     cfg = ControllerConfig()
     m = _machine()
     m.goal_p, m.goal_r = np.array(cfg.ready_position_m), np.eye(3)
     at = _cycle(1.0)
     assert m.guard_at_grasp(at)  # no encoder reading: the command alone, as before
-    for lag, closes in ((0.012, False), (cfg.grasp_settle_m + 1e-4, False), (0.004, True)):
-        arm = m.goal_p + np.array([0.0, 0.0, lag])
+    inward = m.axes.approach_sign * m.goal_r[:, m.axes.approach]  # (0, 0, 1) here
+    side = np.array([1.0, 0.0, 0.0])
+    for short, across, closes in (
+        (0.012, 0.0, False),
+        (m.config.grasp_settle_m + 1e-4, 0.0, False),
+        (0.004, 0.0, True),
+        (0.004, 0.02, True),  # lagging a board that sways across: closes
+        (-0.01, 0.0, True),  # past the pose (the board swayed toward the robot): closes
+    ):
+        arm = m.goal_p - short * inward + across * side
         k = Cycle(1.0, at.tcp_p, at.tcp_r, 0.0, 0.0, arm)
-        assert m.guard_at_grasp(k) is closes, lag
+        assert m.guard_at_grasp(k) is closes, (short, across)
     # The arm there but not the command: no close either.
     off = Cycle(1.0, m.goal_p + np.array([0.01, 0.0, 0.0]), np.eye(3), 0.0, 0.0, m.goal_p)
     assert not m.guard_at_grasp(off)
