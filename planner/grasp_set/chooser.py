@@ -534,8 +534,12 @@ HAND_ZONE_WINDOW_S = 0.5
 """The hidden fingers' zone is taken over the last half second's frames (a swaying hand
 moves the board up to 2 cm in it)
 (``GraspChooser._zone_over_frames``)..."""
-HAND_ZONE_QUANTILE = 0.75
-"""...each bound at this quantile of the frames' toward the wider side."""
+HAND_ZONE_QUANTILE = 0.9
+"""...each bound at this quantile of the frames' toward the wider side. Measured against the
+true reach of the hand's geoms along the fingers (``pinch`` seeds 0-11, 1,600-1,700 frames with
+the thumb seen): at 0.75 the zone's far bound fell short of it by more than the footprint's
+3 mm depth margin in 5% of frames and by 8 mm in 1% (a pad closed on a finger in seeds 61
+and 79 of 80); at 0.9, 3.3 mm at the 99th percentile."""
 HAND_STILL_M = 0.03
 """The zone is known once the tracked hand stays within this of its mean over the window (a
 swaying hand moves up to 2 cm in it; a reach 25-60 cm)."""
