@@ -161,26 +161,26 @@ class _Plane:
 def test_the_chooser_keeps_the_zone_of_the_last_half_second_in_the_world() -> None:
     chooser = GraspChooser.__new__(GraspChooser)
     chooser._zones = collections.deque()
-    # Five frames of the same fingers: perception's grasp point (the coordinates' origin)
+    # Eleven frames of the same fingers: perception's grasp point (the coordinates' origin)
     # moving along the edge, the tracked hand jittering; one frame's thumb 4 cm too far out.
-    v_his = [-0.05, -0.051, -0.049, -0.01, -0.05]
+    v_his = [-0.05, -0.051, -0.049, -0.01, -0.05, -0.048, -0.052, -0.05, -0.049, -0.051, -0.05]
     out = None
     for k, v_hi in enumerate(v_his):
-        o = np.array([0.004 * k, 0.0, 0.0])
+        o = np.array([0.002 * k, 0.0, 0.0])
         jitter = 0.005 * (-1) ** k
         # The zone in the frame's coordinates: world far bound at v_hi (world x).
         z = HandZone(-0.03, 0.03, -0.3, v_hi - o[0], True, jitter, -0.14 - o[0])
-        out = chooser._zone_over_frames(z, _Plane(o), 0.05 * k)  # type: ignore[arg-type]
+        out = chooser._zone_over_frames(z, _Plane(o), 0.04 * k)  # type: ignore[arg-type]
     assert out is not None
-    # In the last frame's coordinates (origin at x = 0.016): the 75th percentile of the
+    # In the last frame's coordinates (origin at x = 0.02): the HAND_ZONE_QUANTILE of the
     # frames' world far bounds; the outlier does not set it.
-    assert out.v_hi + 0.016 == pytest.approx(np.quantile(v_his, HAND_ZONE_QUANTILE))
-    assert out.v_hi + 0.016 < -0.045
+    assert out.v_hi + 0.02 == pytest.approx(np.quantile(v_his, HAND_ZONE_QUANTILE))
+    assert out.v_hi + 0.02 < -0.045
     # Frames older than the window are gone.
     late = chooser._zone_over_frames(
         HandZone(-0.03, 0.03, -0.3, -0.08, True, 0.0, -0.14),
         _Plane(np.zeros(3)),  # type: ignore[arg-type]
-        0.2 + HAND_ZONE_WINDOW_S + 0.01,
+        0.4 + HAND_ZONE_WINDOW_S + 0.01,
     )
     assert late is not None and late.v_hi == pytest.approx(-0.08)
 
