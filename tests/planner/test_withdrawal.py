@@ -43,7 +43,10 @@ def board(
     hand_shift = shift if hand_shift is None else np.asarray(hand_shift, float)
     far = NOMINAL_GRASP + shift
     rot = grasp_rotation(Z)
-    along = np.arange(hidden_far_m, BOARD_LENGTH_M + 1e-9, 0.004)
+    # The points of a 4 mm grid on the board (anchored at its edges: hiding part of it does
+    # not move the rest), less the hidden part.
+    along = np.arange(0.0, BOARD_LENGTH_M + 1e-9, 0.004)
+    along = along[along >= hidden_far_m - 1e-9]
     across = np.arange(-BOARD_WIDTH_M / 2, BOARD_WIDTH_M / 2 + 1e-9, 0.004)
     ga, gc = (v.ravel() for v in np.meshgrid(along, across))
     pts = far[None, :] - ga[:, None] * Z[None, :] + gc[:, None] * np.array([0.0, 1.0, 0.0])
@@ -179,3 +182,23 @@ def test_a_plane_that_cannot_be_the_latched_board_does_not_move_the_target(
     run(m, t, near, n=100)
     assert m.phase is Phase.GRASP
     assert abs(m.target.position[2] - (latched[2] + 0.04)) < 1e-4
+
+
+def test_a_jittering_tracker_does_not_move_the_target_along_the_approach() -> None:
+    # The board still, the tracked hand jittering 1.5 cm (pinch's tracker): along the grasp z
+    # the target follows the board's edge in the depth image, not the hand (it used to move
+    # with the hand's jitter, so the pads closed up to 2 cm deeper than chosen); across it the
+    # hand's 0.2 s mean keeps it within a centimetre.
+    m, t = latched_machine()
+    latched = m.target.position.copy()
+    rng = np.random.default_rng(3)
+    along, across = [], []
+    for _ in range(90):
+        result = board(hand_shift=rng.normal(0.0, 0.015, 3))
+        t = run(m, t, result, n=1)
+        assert m.phase is Phase.GRASP
+        d = m.target.position - latched
+        along.append(abs(float(d @ Z)))
+        across.append(float(np.linalg.norm(d - float(d @ Z) * Z)))
+    assert max(along) < 1e-6
+    assert max(across) < 0.012
