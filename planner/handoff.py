@@ -223,7 +223,7 @@ class HandoffMachine:
             seen.board = None if result.plane is None or pts is None or len(pts) == 0 else pts
             seen.edge_m = self._person_edge(seen.board)
             self._track_motion(t)
-            if self.target.latched and self.phase in (Phase.APPROACH, Phase.GRASP):
+            if self.target.latched and self.phase in (Phase.APPROACH, Phase.GRASP, Phase.CLOSE):
                 self._follow_hand(result)
             if result.ok:
                 seen.last_board_t = t
@@ -637,7 +637,7 @@ class HandoffMachine:
 
     def work_grasp(self, k: Cycle) -> None:
         """Straight in along grasp -z to the grasp pose of the latched target, which follows
-        the tracked hand (a drifting hand is followed to the end)."""
+        the board in the hand (a drifting hand is followed to the end)."""
         target = self.target
         assert self.grasp_pose is not None and target.position is not None
         assert target.rotation is not None
@@ -650,8 +650,15 @@ class HandoffMachine:
         )
         self.goal_p, self.goal_r = self.grasp_pose[:3, 3], self.grasp_pose[:3, :3]
 
+    def work_close(self, k: Cycle) -> None:
+        """The pads close on the grasp pose of the latched target, which goes on following
+        the board (a swaying hand carried the board 14 mm along the approach in the 0.4 s the
+        pads took to close, its thumb into a pad: ``pinch`` seed 22)."""
+        if self.grasp_pose is not None and self.target.position is not None:
+            self.work_grasp(k)
+
     def work_hold_still(self, k: Cycle) -> None:
-        """CLOSE, RETREAT, HOLD: the goal set on entry stands."""
+        """RETREAT, HOLD: the goal set on entry stands."""
 
     def work_release_wait(self, k: Cycle) -> None:
         """Hold still; note how far the hand is from the board, if it was not seen at latch."""

@@ -202,3 +202,18 @@ def test_a_jittering_tracker_does_not_move_the_target_along_the_approach() -> No
         across.append(float(np.linalg.norm(d - float(d @ Z) * Z)))
     assert max(along) < 1e-6
     assert max(across) < 0.012
+
+
+def test_the_target_follows_the_board_while_the_pads_close() -> None:
+    # A swaying hand moves the board on while the pads close (0.3-0.4 s): CLOSE's grasp pose
+    # goes with it (it used to stand where it was on entry).
+    m, t = latched_machine()
+    m.phase, m.phase_t = Phase.CLOSE, t
+    goal = m.goal_p.copy()
+    sway = np.array([0.01, 0.005, 0.0])
+    for i in range(1, 31):  # over 0.4 s, then held (the filters' lag)
+        t += m.config.dt_s
+        m.perceive(board(shift=sway * min(i, 12) / 12), t)
+        m.step(Cycle(t, m.goal_p.copy(), m.goal_r, 0.3, 1.0))  # the driver still closing
+        assert m.phase is Phase.CLOSE
+    np.testing.assert_allclose(m.goal_p - goal, sway, atol=0.003)
