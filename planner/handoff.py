@@ -46,11 +46,6 @@ EDGE_PERCENTILE = 5.0
 # The window of the board's speed [s]: a slope's noise falls as its window^1.5, and a reach
 # (0.5-1.2 m/s peaks) still shows within it; 0.3 s let heavy depth noise read as 0.25 m/s.
 MOTION_WINDOW_S = 0.5
-# The latched board coming at the robot along the grasp z faster than this [m/s] over this
-# window [s] is a person reaching in (a reach peaks at 0.5-1.2 m/s; a swaying hand moves at up
-# to 0.04 m/s, and an 8 Hz tremor's 2 mm averages out over 0.2 s).
-REACH_TOWARD_M_S = 0.12
-REACH_WINDOW_S = 0.2
 # A latched target follows the tracked hand's mean over this window [s] across the grasp z (a
 # 0.2 s mean halves a tracker's jitter; the lag behind a hand swaying at 3 cm/s is 3 mm).
 HAND_MEAN_S = 0.2
@@ -123,9 +118,6 @@ class _Seen:
     offer: GraspFrame | None = None  # this cycle's grasp, when perception is OK
     withheld: bool = False  # this cycle's "mine!" cue
     hand: np.ndarray | None = None  # the last tracked hand, world [m]
-    # The latched board's person-side edge along the latched grasp z over the last
-    # REACH_WINDOW_S: (t, edge) (how fast it comes at the gripper: approach_speed_m_s).
-    edge_track: collections.deque[tuple[float, float]] = field(default_factory=collections.deque)
     # The tracked hand over the last HAND_MEAN_S: (t, hand) (its mean: hand_mean).
     hand_track: collections.deque[tuple[float, np.ndarray]] = field(
         default_factory=collections.deque
@@ -233,7 +225,6 @@ class HandoffMachine:
             self._track_motion(t)
             if self.target.latched and self.phase in (Phase.APPROACH, Phase.GRASP, Phase.CLOSE):
                 self._follow_hand(result)
-            self._track_edge(t)
             if result.ok:
                 seen.last_board_t = t
             if result.ok and result.grasp is not None:
@@ -278,29 +269,6 @@ class HandoffMachine:
         proj = board @ axis
         k = min(FOLLOW_EDGE_RANK, proj.shape[0]) - 1
         return float(np.partition(proj, k)[k])
-
-    def _track_edge(self, t: float) -> None:
-        track = self.seen.edge_track
-        edge = self._edge_pct(self.latch.axis) if self.target.latched else None
-        if edge is None:
-            if not self.target.latched:
-                track.clear()
-            return
-        track.append((t, edge))
-        while track and track[0][0] < t - REACH_WINDOW_S:
-            track.popleft()
-
-    def approach_speed_m_s(self) -> float:
-        """How fast the latched board comes at the robot along the latched grasp z [m/s]: the
-        least-squares slope of its person-side edge over the last ``REACH_WINDOW_S`` (0 until
-        the track spans most of it; negative when it moves away)."""
-        track = self.seen.edge_track
-        if len(track) < 3 or track[-1][0] - track[0][0] < SETTLE_SPAN_FRACTION * REACH_WINDOW_S:
-            return 0.0
-        ts = np.array([e[0] for e in track])
-        es = np.array([e[1] for e in track])
-        dt = ts - ts.mean()
-        return float(dt @ (es - es.mean())) / float(dt @ dt)
 
     def _follow_hand(self, result: PerceptionResult) -> None:
         """A latched target follows the board in the hand and stays on the board's visible
@@ -546,15 +514,9 @@ class HandoffMachine:
         return latch.edge_m - seen.edge_m > far
 
     def guard_hand_moving(self, k: Cycle) -> bool:
-        """The board in the hand moves faster than ``grasp_max_offer_speed_m_s``, or comes at
-        the robot along the grasp z faster than ``REACH_TOWARD_M_S`` over the last
-        ``REACH_WINDOW_S``: a person still reaching (or reaching again) is not chased with the
-        fingers open at the board, nor met by them (a person offering again after pulling
-        back reached into the open fingers at 0.23 m/s, which the 0.5 s speed caught too
-        late: ``withdraw`` seeds 14 and 1012)."""
-        if self.board_speed_m_s() > self.config.grasp_max_offer_speed_m_s:
-            return True
-        return self.approach_speed_m_s() > REACH_TOWARD_M_S
+        """The board in the hand moves faster than ``grasp_max_offer_speed_m_s``: a person
+        still reaching (or reaching again) is not chased with the fingers open at the board."""
+        return self.board_speed_m_s() > self.config.grasp_max_offer_speed_m_s
 
     def guard_fingers_in_the_way(self, k: Cycle) -> bool:
         """The grasp's closed pads would reach the person's hidden fingers (the grasp set's

@@ -217,26 +217,3 @@ def test_the_target_follows_the_board_while_the_pads_close() -> None:
         m.step(Cycle(t, m.goal_p.copy(), m.goal_r, 0.3, 1.0))  # the driver still closing
         assert m.phase is Phase.CLOSE
     np.testing.assert_allclose(m.goal_p - goal, sway, atol=0.003)
-
-
-def test_a_board_coming_at_the_open_fingers_backs_off_at_once() -> None:
-    # The person offers again after pulling back and reaches into the open fingers: the board's
-    # edge coming at the robot faster than REACH_TOWARD_M_S is a reach (hand_moving), caught
-    # within the 0.2 s window (the 0.5 s speed caught it too late: withdraw seeds 14 and 1012).
-    from planner.handoff import REACH_TOWARD_M_S, REACH_WINDOW_S
-
-    m, t = latched_machine()
-    speed = 1.5 * REACH_TOWARD_M_S
-    start = t
-    while m.phase is Phase.GRASP and t - start < 1.0:
-        shift = speed * (t - start) * Z  # toward the robot
-        t = run(m, t, board(shift=shift), n=1)
-    assert m.phase is Phase.BACK_OFF and m.reason.value == "hand_moving"
-    assert t - start <= REACH_WINDOW_S + 0.1
-    # A sway a third as fast is followed, not backed off from.
-    m, t = latched_machine()
-    start = t
-    for _ in range(30):
-        shift = 0.04 * (t - start) * Z
-        t = run(m, t, board(shift=shift), n=1)
-    assert m.phase is Phase.GRASP
