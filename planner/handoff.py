@@ -46,13 +46,9 @@ EDGE_PERCENTILE = 5.0
 # The window of the board's speed [s]: a slope's noise falls as its window^1.5, and a reach
 # (0.5-1.2 m/s peaks) still shows within it; 0.3 s let heavy depth noise read as 0.25 m/s.
 MOTION_WINDOW_S = 0.5
-# A latched target follows the tracked hand's mean over this window [s] across the grasp z (a
-# 0.2 s mean halves a tracker's jitter; the lag behind a hand swaying at 3 cm/s is 3 mm).
-HAND_MEAN_S = 0.2
-# ...and along it by the board's person-side edge: the k-th lowest of its points along the grasp
-# z (a Kinect-like frame has 20-40 of them along that edge of a small board: the fifth is on
-# it, and one stray return does not move it).
-FOLLOW_EDGE_RANK = 5
+# A latched target follows the tracked hand from its mean over this window at the latch [s] (the
+# latch waits for a still hand; 15 frames cut a tracker's jitter by 3.9).
+HAND_MEAN_S = 0.5
 # A latched target is kept on the perceived plane only when that plane can be the latched
 # board: its normal turned less than this from the latched board normal [deg]. Near the
 # gripper the segmentation can return another surface (in steep seed 7026 one 11 cm off the
@@ -159,7 +155,6 @@ class _Latch:
     target: np.ndarray | None = None  # the target at the latch, world [m]
     axis: np.ndarray | None = None  # the grasp z at the latch (toward the robot), world
     edge_m: float | None = None  # the board's person-side edge along ``axis`` [m]
-    edge_pct_m: float | None = None  # its FOLLOW_EDGE_RANK-th lowest point along ``axis`` [m]
 
 
 class HandoffMachine:
@@ -259,35 +254,20 @@ class HandoffMachine:
             return None
         return np.mean([h for _, h in track], axis=0)
 
-    def _edge_pct(self, axis: np.ndarray | None) -> float | None:
-        """This cycle's board's person-side edge along ``axis`` [m]: the
-        ``FOLLOW_EDGE_RANK``-th lowest of its points (an order statistic from that side, which
-        hiding the board's robot-side part does not move, as it moves any percentile)."""
-        board = self.seen.board
-        if axis is None or board is None or len(board) == 0:
-            return None
-        proj = board @ axis
-        k = min(FOLLOW_EDGE_RANK, proj.shape[0]) - 1
-        return float(np.partition(proj, k)[k])
-
     def _follow_hand(self, result: PerceptionResult) -> None:
-        """A latched target follows the board in the hand and stays on the board's visible
-        plane (when the perceived plane can be that board: ``PLANE_GATE_DEG``): along the
-        latched grasp z by the board's person-side edge in the depth image (which the gripper,
-        coming from the robot's side, does not hide), across it by the tracked hand's mean over
-        ``HAND_MEAN_S`` (the board is rigid in the hand). The perceived grasp point is not
-        used, for the gripper hides the edge it would be found on; nor the hand along z: a
-        tracker's jitter (1.5 cm in ``pinch``) moved the target that much along the approach,
-        so the pads closed deeper than chosen (``pinch`` seed 79, 18 mm: on a finger)."""
-        latch, target = self.latch, self.target
-        hand = self.hand_mean()
-        if latch.hand is None or latch.target is None or hand is None:
+        """A latched target follows the tracked hand (the board is rigid in it) from where the
+        hand was at the latch, its mean over ``HAND_MEAN_S`` (the latch waits for a still
+        hand), and stays on the board's visible plane (when the perceived plane can be that
+        board: ``PLANE_GATE_DEG``); the perceived grasp point is not used, for the gripper
+        hides the edge it would be found on. A single tracked point taken at the latch put
+        the tracker's jitter (1.5 cm in ``pinch``) into every later target, unfiltered: the
+        pads closed 18 mm deeper than chosen in ``pinch`` seed 79, on a finger. (The board's
+        edge in the depth image is no steadier: as perception segments more or less of a
+        noisy board, its person-side edge jumps 2-5 cm from frame to frame.)"""
+        latch, seen, target = self.latch, self.seen, self.target
+        if latch.hand is None or latch.target is None or seen.hand is None:
             return
-        shift = hand - latch.hand
-        edge = self._edge_pct(latch.axis)
-        if edge is not None and latch.edge_pct_m is not None and latch.axis is not None:
-            axis = latch.axis
-            shift = shift - float(shift @ axis) * axis + (edge - latch.edge_pct_m) * axis
+        shift = seen.hand - latch.hand
         p = latch.target + shift
         plane = result.plane
         if plane is not None and target.rotation is not None:
@@ -691,7 +671,6 @@ class HandoffMachine:
             axis=axis,
         )
         self.latch.edge_m = self._person_edge(self.seen.board)
-        self.latch.edge_pct_m = self._edge_pct(axis)
 
     # --- entering a phase -------------------------------------------------------------------
 

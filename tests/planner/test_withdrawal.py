@@ -68,20 +68,26 @@ def cycle(t: float, tcp: np.ndarray, rot: np.ndarray | None = None) -> Cycle:
     return Cycle(t, np.asarray(tcp, float), np.eye(3) if rot is None else rot, 0.0, 0.0)
 
 
-def latched_machine() -> tuple[HandoffMachine, float]:
-    """A machine that has followed a still board to its pre-grasp and latched it (GRASP)."""
+def latched_machine(jitter_m: float = 0.0, seed: int = 0) -> tuple[HandoffMachine, float]:
+    """A machine that has followed a still board to its pre-grasp and latched it (GRASP);
+    the tracked hand jitters by ``jitter_m`` (per axis, normal)."""
     cfg = ControllerConfig()
     m = HandoffMachine(cfg, GripperAxes(0, 2, 1.0), np.eye(3))
+    rng = np.random.default_rng(seed)
+
+    def seen() -> PerceptionResult:
+        return board(hand_shift=rng.normal(0.0, jitter_m, 3)) if jitter_m else board()
+
     t = 0.0
     for _ in range(20):
-        m.perceive(board(), t)
+        m.perceive(seen(), t)
         t += cfg.dt_s
     m.phase, m.phase_t = Phase.APPROACH, t
     pregrasp = NOMINAL_GRASP + cfg.standoff_m * Z
-    m.perceive(board(), t)
+    m.perceive(seen(), t)
     m.step(cycle(t, pregrasp))  # at the standoff: latched (the goal's rotation is set)
     t += cfg.dt_s
-    m.perceive(board(), t)
+    m.perceive(seen(), t)
     m.step(cycle(t, pregrasp, m.goal_r))  # at the pre-grasp pose: GRASP (at_pregrasp)
     assert m.target.latched and m.phase is Phase.GRASP
     return m, t
@@ -184,24 +190,23 @@ def test_a_plane_that_cannot_be_the_latched_board_does_not_move_the_target(
     assert abs(m.target.position[2] - (latched[2] + 0.04)) < 1e-4
 
 
-def test_a_jittering_tracker_does_not_move_the_target_along_the_approach() -> None:
-    # The board still, the tracked hand jittering 1.5 cm (pinch's tracker): along the grasp z
-    # the target follows the board's edge in the depth image, not the hand (it used to move
-    # with the hand's jitter, so the pads closed up to 2 cm deeper than chosen); across it the
-    # hand's 0.2 s mean keeps it within a centimetre.
-    m, t = latched_machine()
-    latched = m.target.position.copy()
-    rng = np.random.default_rng(3)
-    along, across = [], []
-    for _ in range(90):
-        result = board(hand_shift=rng.normal(0.0, 0.015, 3))
-        t = run(m, t, result, n=1)
-        assert m.phase is Phase.GRASP
-        d = m.target.position - latched
-        along.append(abs(float(d @ Z)))
-        across.append(float(np.linalg.norm(d - float(d @ Z) * Z)))
-    assert max(along) < 1e-6
-    assert max(across) < 0.012
+def test_the_latch_takes_the_jittering_hand_at_its_mean() -> None:
+    # A tracker jittering 1.5 cm (pinch's): the latch takes the hand at its mean over the
+    # last HAND_MEAN_S, not its last point, whose error every later target used to carry
+    # unfiltered (the pads closed 18 mm deeper than chosen in pinch seed 79, on a finger).
+    from planner.handoff import HAND_MEAN_S
+
+    true_hand = NOMINAL_GRASP - HAND_TO_EDGE_M * Z
+    errs, last_errs = [], []
+    for seed in range(20):
+        m, _ = latched_machine(jitter_m=0.015, seed=seed)
+        track = m.seen.hand_track
+        assert track[-1][0] - track[0][0] <= HAND_MEAN_S
+        assert len(track) >= 14
+        errs.append(float(np.linalg.norm(m.latch.hand - true_hand)))
+        last_errs.append(float(np.linalg.norm(track[-1][1] - true_hand)))
+    assert np.mean(errs) < 0.4 * np.mean(last_errs)
+    assert max(errs) < 0.015
 
 
 def test_the_target_follows_the_board_while_the_pads_close() -> None:
