@@ -114,7 +114,10 @@ class ControllerConfig:
             in, on a board the person pushed toward them: ``pinch`` seed 79 closed a pad on a
             finger so). Along the approach only: behind a board swaying across it the arm
             lags sideways too, and required there as well 4 of ``drift`` seeds 1000-1019
-            stalled in GRASP. 6 mm: about the servo lag behind a board swaying at 30 mm/s.
+            stalled in GRASP. Behind a receding board the arm lags by the goal's speed times
+            the servos' lag (``planner.handoff.SERVO_LAG_S``) without going in on the board:
+            that much more is allowed (``drift`` seed 1008 lagged 7-14 mm so and stalled).
+            6 mm: the lag behind a command moving at 30 mm/s.
         perception_timeout_s: no valid perception this long in APPROACH/GRASP → BACK_OFF [s].
         obstacle_memory_s: the last perceived obstacle is kept this long without news [s].
         withdraw_distance_m: a latched grasp is abandoned (``withdrawn``) when the tracked

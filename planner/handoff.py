@@ -46,9 +46,12 @@ EDGE_PERCENTILE = 5.0
 # The window of the board's speed [s]: a slope's noise falls as its window^1.5, and a reach
 # (0.5-1.2 m/s peaks) still shows within it; 0.3 s let heavy depth noise read as 0.25 m/s.
 MOTION_WINDOW_S = 0.5
-# A latched target follows the tracked hand from its mean over this window at the latch [s] (the
-# latch waits for a still hand; 15 frames cut a tracker's jitter by 3.9).
-HAND_MEAN_S = 0.5
+# A latched target follows the tracked hand's mean over this window [s] (six frames cut a
+# tracker's jitter by 2.4; it lags a hand swaying at 3 cm/s by 3 mm).
+HAND_MEAN_S = 0.2
+# The arm's position servos lag their command by about this [s] (measured: 12-16 mm behind a
+# command moving in at 60-70 mm/s).
+SERVO_LAG_S = 0.2
 # A latched target is kept on the perceived plane only when that plane can be the latched
 # board: its normal turned less than this from the latched board normal [deg]. Near the
 # gripper the segmentation can return another surface (in steep seed 7026 one 11 cm off the
@@ -192,6 +195,10 @@ class HandoffMachine:
         # Since when the grasp's closed pads would reach the hidden fingers (the controller
         # sets it each cycle from the grasp set; None: clear, or not known).
         self.fingers_blocked_since: float | None = None
+        # The grasp goal's speed along the approach in GRASP [m/s] (low-passed over
+        # SERVO_LAG_S; positive: inward, a receding board) and its last (t, position).
+        self._goal_inward_m_s = 0.0
+        self._goal_prev: tuple[float, np.ndarray] | None = None
 
     # --- perception -----------------------------------------------------------------------
 
@@ -255,19 +262,21 @@ class HandoffMachine:
         return np.mean([h for _, h in track], axis=0)
 
     def _follow_hand(self, result: PerceptionResult) -> None:
-        """A latched target follows the tracked hand (the board is rigid in it) from where the
-        hand was at the latch, its mean over ``HAND_MEAN_S`` (the latch waits for a still
-        hand), and stays on the board's visible plane (when the perceived plane can be that
-        board: ``PLANE_GATE_DEG``); the perceived grasp point is not used, for the gripper
-        hides the edge it would be found on. A single tracked point taken at the latch put
-        the tracker's jitter (1.5 cm in ``pinch``) into every later target, unfiltered: the
-        pads closed 18 mm deeper than chosen in ``pinch`` seed 79, on a finger. (The board's
-        edge in the depth image is no steadier: as perception segments more or less of a
-        noisy board, its person-side edge jumps 2-5 cm from frame to frame.)"""
-        latch, seen, target = self.latch, self.seen, self.target
-        if latch.hand is None or latch.target is None or seen.hand is None:
+        """A latched target follows the tracked hand's mean over ``HAND_MEAN_S``, from that
+        mean at the latch (the board is rigid in the hand), and stays on the board's visible
+        plane (when the perceived plane can be that board: ``PLANE_GATE_DEG``); the perceived
+        grasp point is not used, for the gripper hides the edge it would be found on. A single
+        tracked point taken at the latch put the tracker's jitter (1.5 cm in ``pinch``) into
+        every later target, unfiltered: the pads closed 18 mm deeper than chosen in ``pinch``
+        seed 79, on a finger. Both ends are means of the same window, so a moving hand's lag
+        behind its mean does not shift the target. (The board's edge in the depth image is no
+        steadier: as perception segments more or less of a noisy board, its person-side edge
+        jumps 2-5 cm from frame to frame.)"""
+        latch, target = self.latch, self.target
+        hand = self.hand_mean()
+        if latch.hand is None or latch.target is None or hand is None:
             return
-        shift = seen.hand - latch.hand
+        shift = hand - latch.hand
         p = latch.target + shift
         plane = result.plane
         if plane is not None and target.rotation is not None:
@@ -507,16 +516,20 @@ class HandoffMachine:
 
     def guard_at_grasp(self, k: Cycle) -> bool:
         """The TCP is within the grasp tolerances of the grasp pose, and the arm (its joint
-        encoders) no more than ``grasp_settle_m`` short of it along the approach: the pads
-        close on an arm that will not go on in much farther while they close (lagging a
-        board that sways across or toward the robot, it may be off the pose otherwise)."""
+        encoders) no more than ``grasp_settle_m`` short of it along the approach (more behind
+        a receding board: its speed times ``SERVO_LAG_S``): the pads close on an arm that will
+        not go on in on the board while they close (lagging a board that sways across or
+        toward the robot, it may be off the pose otherwise)."""
         if not self.reached(k, tight=True):
             return False
         if k.arm_tcp_p is None:
             return True
         ax = self.axes
         inward = ax.approach_sign * self.goal_r[:, ax.approach]
-        return float((self.goal_p - k.arm_tcp_p) @ inward) <= self.config.grasp_settle_m
+        # Behind a board that recedes (the goal moving inward) the arm lags by the goal's
+        # speed times the servos' lag without going in on the board: that much more is allowed.
+        allow = self.config.grasp_settle_m + max(0.0, self._goal_inward_m_s) * SERVO_LAG_S
+        return float((self.goal_p - k.arm_tcp_p) @ inward) <= allow
 
     def guard_gripper_stopped(self, k: Cycle) -> bool:
         """CLOSE has lasted ``close_min_s`` and the driver joint has stopped."""
@@ -628,7 +641,15 @@ class HandoffMachine:
             self.axes,
             self.grasp_pose[:3, :3],
         )
-        self.goal_p, self.goal_r = self.grasp_pose[:3, 3], self.grasp_pose[:3, :3]
+        goal = self.grasp_pose[:3, 3]
+        if self._goal_prev is not None and k.t > self._goal_prev[0]:
+            ax = self.axes
+            inward = ax.approach_sign * self.grasp_pose[:3, ax.approach]
+            v = float((goal - self._goal_prev[1]) @ inward) / (k.t - self._goal_prev[0])
+            a = min(1.0, (k.t - self._goal_prev[0]) / SERVO_LAG_S)
+            self._goal_inward_m_s += a * (v - self._goal_inward_m_s)
+        self._goal_prev = (k.t, goal.copy())
+        self.goal_p, self.goal_r = goal, self.grasp_pose[:3, :3]
 
     def work_close(self, k: Cycle) -> None:
         """The pads close on the grasp pose of the latched target, which goes on following
@@ -680,6 +701,7 @@ class HandoffMachine:
     def enter_grasp(self, k: Cycle) -> None:
         self._latch()
         self.fingers_blocked_since = None
+        self._goal_inward_m_s, self._goal_prev = 0.0, None
 
     def enter_retreat(self, k: Cycle) -> None:
         self.goal_p = np.array(self.config.hold_position_m)

@@ -140,3 +140,20 @@ def test_the_pads_close_only_once_the_arm_has_arrived_too() -> None:
     # The arm there but not the command: no close either.
     off = Cycle(1.0, m.goal_p + np.array([0.01, 0.0, 0.0]), np.eye(3), 0.0, 0.0, m.goal_p)
     assert not m.guard_at_grasp(off)
+
+
+def test_behind_a_receding_board_the_lagging_arm_may_close() -> None:
+    # The goal moving inward at 40 mm/s (the board swaying away): the arm lags 10 mm behind
+    # it without going in on the board, and the pads close; the same lag behind a still goal
+    # (the arm still catching up) does not close.
+    from planner.handoff import SERVO_LAG_S
+
+    m = _machine()
+    m.goal_r = np.eye(3)
+    inward = m.axes.approach_sign * m.goal_r[:, m.axes.approach]
+    lag = m.config.grasp_settle_m + 0.5 * 0.04 * SERVO_LAG_S + 0.002
+    for v_in, closes in ((0.0, False), (0.04, True)):
+        m._goal_inward_m_s = v_in
+        m.goal_p = np.array(ControllerConfig().ready_position_m)
+        k = Cycle(1.0, m.goal_p.copy(), np.eye(3), 0.0, 0.0, m.goal_p - lag * inward)
+        assert m.guard_at_grasp(k) is closes, v_in
