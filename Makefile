@@ -18,7 +18,7 @@ BENCH_LOCK_ARGS := pyproject.toml --extra dev --extra ray --extra bench --group 
 	--python-version 3.11 --universal --generate-hashes -c $(LOCK) \
 	--custom-compile-command "make lock" --quiet
 
-.PHONY: demo test check format lint type bench clean lock lock-upgrade lock-check bench-env
+.PHONY: demo test check format lint type bench clean lock lock-upgrade lock-check bench-env kernels
 
 # The venv's own pip installs the lock (hashes required), then the project itself without
 # dependencies or build isolation: its build backend is the locked setuptools.
@@ -56,7 +56,17 @@ lock-check: | $(BIN)/uv
 demo: $(BIN)/.installed
 	$(BIN)/jarvis-mj episode --scenario nominal --seed 0 --rrd out/nominal_seed0.rrd --json out/nominal_seed0.json
 
-test: $(BIN)/.installed
+# numba compiles the kernels into a cache beside their modules: once, here, before the test suite
+# starts processes in parallel (each would compile them on its own; about 100 s of one core), and
+# again only when a kernel module changes (jarvis_mj/warmup.py).
+KERNELS := $(wildcard perception/_*.py jarvis_mj/*/_*_kernels.py planner/*/_*_kernels.py)
+$(BIN)/.kernels: $(BIN)/.installed $(KERNELS)
+	$(BIN)/python -m jarvis_mj.warmup
+	touch $@
+
+kernels: $(BIN)/.kernels
+
+test: $(BIN)/.kernels
 	$(BIN)/python -m pytest -q
 
 lint: $(BIN)/.installed
