@@ -240,3 +240,35 @@ def crop_box(
         depth, mask, use_mask, r0, r1, c0, c1, fx, fy, cx, cy, wfc, lo, hi, z_lo, z_hi, stride
     )
     return True, r0, r1, c0, c1, pts, rows, cols
+
+
+@jit
+def nearer_share(
+    depth: np.ndarray,
+    box_lo: np.ndarray,
+    box_hi: np.ndarray,
+    wfc: np.ndarray,
+    intr: np.ndarray,
+    width: int,
+    height: int,
+    min_z: float,
+) -> float:
+    """The share (0-1) of the pixel window of the box [box_lo, box_hi] (:func:`aoi_window`)
+    whose depth is valid (> 0) and nearer than the nearest of the box's corners: something
+    in front of the box. 0 when the window is out of view or empty. Every pixel counts (no
+    stride). ``intr`` = (fx, fy, cx, cy)."""
+    ok, r0, r1, c0, c1, z_near, _ = _window_of(
+        box_lo, box_hi, wfc, intr[0], intr[1], intr[2], intr[3], width, height, min_z
+    )
+    area = (r1 - r0) * (c1 - c0)
+    if not ok or area <= 0:
+        return 0.0
+    near = depth.dtype.type(z_near)  # compared in the depth's precision, as numpy does
+    n = 0
+    zero = depth.dtype.type(0.0)
+    for r in range(r0, r1):
+        row = depth[r]
+        for c in range(c0, c1):
+            z = row[c]
+            n += (z > zero) & (z < near)  # no branch: the loop vectorizes
+    return n / area

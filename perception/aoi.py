@@ -221,21 +221,18 @@ def occlusion_unchecked(frame: DepthFrame, box: Box) -> float:
     what is in it. 0 when the window is empty or out of view. No input checks
     (:meth:`perception.Perceiver.update` made them)."""
     k = frame.intrinsics
-    wfc = np.ascontiguousarray(frame.world_from_camera, dtype=np.float64)
-    ok, r0, r1, c0, c1, z_near, _ = _aoi_kernels.aoi_window(
-        box.center - box.half_size,
-        box.center + box.half_size,
-        wfc,
-        np.array((k.fx, k.fy, k.cx, k.cy)),
-        k.width,
-        k.height,
-        _MIN_Z_M,
+    return float(
+        _aoi_kernels.nearer_share(
+            frame.depth_m,
+            box.center - box.half_size,
+            box.center + box.half_size,
+            np.ascontiguousarray(frame.world_from_camera, dtype=np.float64),
+            np.array((k.fx, k.fy, k.cx, k.cy)),
+            k.width,
+            k.height,
+            _MIN_Z_M,
+        )
     )
-    area = (r1 - r0) * (c1 - c0)
-    if not ok or area <= 0:
-        return 0.0
-    z = frame.depth_m[r0:r1, c0:c1]
-    return float(np.count_nonzero((z > 0.0) & (z < z_near))) / float(area)
 
 
 def check_self_mask(self_mask: np.ndarray | None, shape: tuple[int, ...]) -> None:
