@@ -20,9 +20,11 @@ Writes ``bench/results/perception.json``. Open3D is optional (``pip install open
 Debian's ``libusb-1.0-0``); without it the Open3D keys are null.
 
 ``--baseline REV`` also times the ``perception/`` package of git revision ``REV`` (exported
-into a temporary folder as ``perception_baseline``) on the same frames, each of its updates
-right after ours: the ``baseline_*`` keys, ``speedup_*vs_baseline`` (its median over ours)
-and ``baseline_*differences`` (frames whose status, plane, target point count or grasp
+into a temporary folder as ``perception_baseline``) on the same frames, the runners of each
+frame in every order in turn (whichever runs right after another finds the frame in the CPU's
+caches: an identical copy of ours, always run second, measured 15-22% faster): the
+``baseline_*`` keys, ``speedup_*vs_baseline`` (its median over ours) and
+``baseline_*differences`` (frames whose status, plane, target point count or grasp
 differ from ours; 0 when the two compute the same).
 """
 
@@ -33,6 +35,7 @@ import atexit
 import dataclasses
 import datetime
 import importlib
+import itertools
 import json
 import os
 import platform
@@ -61,7 +64,7 @@ except ImportError:  # optional extra
     o3d = None
 
 SCENES = 40
-REPEATS = 5
+REPEATS = 6  # every order of up to three runners once (measure's orders)
 DISTANCES_M = (0.9, 1.5)
 HAND_SCENES = 30  # per distance
 
@@ -199,6 +202,7 @@ def measure(
         if old is not None:
             old.reset()
             old.update(*inputs[k])
+    results: dict[str, object] = {}  # this repeat's results, by runner
     for k, sc in enumerate(scenes):
         if truth_in_aoi:
             box = _aoi(cfg, sc.skeleton.elbow, sc.skeleton.hand)
@@ -207,11 +211,13 @@ def measure(
             )
         else:
             truth = sc.true_grasp_point(cfg.grasp.extension_factor, cfg.grasp.reach_margin_m)
-        for rep in range(REPEATS):
+
+        def run_ours(rep: int, sc: Scene = sc, truth: np.ndarray = truth) -> None:
             perceiver.reset()  # independent scenes: no filter state carried over
             t0 = time.perf_counter()
             result = perceiver.update(sc.frame, sc.skeleton)
             out["ms"].append((time.perf_counter() - t0) * 1e3)
+            results["ours"] = result
             if rep == 0:
                 if result.ok:
                     out["n"].append(angle_deg(result.plane.normal, sc.board.normal))
@@ -220,21 +226,38 @@ def measure(
                     print(f"ours: {result.status.name} on a scene (counted as inf error)")
                     out["n"].append(np.inf)
                     out["g"].append(np.inf)
-            if old is not None:
-                old.reset()
-                t0 = time.perf_counter()
-                old_result = old.update(*inputs[k])
-                out["b_ms"].append((time.perf_counter() - t0) * 1e3)
-                if rep == 0:
-                    out["b_diff"].append(0.0 if _same_result(result, old_result) else 1.0)
-            if o3d is None:
-                continue
+
+        def run_baseline(rep: int, k: int = k) -> None:
+            assert old is not None
+            old.reset()
+            t0 = time.perf_counter()
+            results["baseline"] = old.update(*inputs[k])
+            out["b_ms"].append((time.perf_counter() - t0) * 1e3)
+
+        def run_open3d(rep: int, sc: Scene = sc, truth: np.ndarray = truth) -> None:
             t0 = time.perf_counter()
             normal, grasp = open3d_pipeline(sc, cfg)
             out["o_ms"].append((time.perf_counter() - t0) * 1e3)
             if rep == 0:
                 out["o_n"].append(angle_deg(normal, sc.board.normal))
                 out["o_g"].append(float(np.linalg.norm(grasp - truth)) * 1e3)
+
+        runners = [run_ours]
+        if old is not None:
+            runners.append(run_baseline)
+        if o3d is not None:
+            runners.append(run_open3d)
+        # The runner that goes right after another finds the frame in the CPU's caches (run
+        # second, an identical copy of ours measured 15-22% faster): the repeats take every
+        # order of the runners in turn, so each follows each other equally often.
+        orders = list(itertools.permutations(runners))
+        for rep in range(REPEATS):
+            for run in orders[rep % len(orders)]:
+                run(rep)
+            if old is not None and rep == 0:
+                out["b_diff"].append(
+                    0.0 if _same_result(results["ours"], results["baseline"]) else 1.0
+                )
     return out
 
 
