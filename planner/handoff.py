@@ -126,6 +126,7 @@ class _Seen:
         default_factory=collections.deque
     )
     board: np.ndarray | None = None  # this cycle's board points (N, 3), world [m]
+    board_t: float = -math.inf  # when ``board`` was perceived [s]
     edge_m: float | None = None  # this cycle's person-side board edge along the latched z [m]
     last_offer_t: float = -math.inf
     last_board_t: float = -math.inf  # perception last saw a board offered (status OK)
@@ -162,6 +163,8 @@ class _Latch:
     target: np.ndarray | None = None  # the target at the latch, world [m]
     axis: np.ndarray | None = None  # the grasp z at the latch (toward the robot), world
     edge_m: float | None = None  # the board's person-side edge along ``axis`` [m]
+    # When the target was last kept on the perceived plane (or the plane seen at the latch) [s].
+    plane_t: float | None = None
 
 
 class HandoffMachine:
@@ -230,10 +233,11 @@ class HandoffMachine:
             seen.withheld = result.status is Status.HAND_NOT_OFFERED
             pts = result.target_points
             seen.board = None if result.plane is None or pts is None or len(pts) == 0 else pts
+            seen.board_t = t
             seen.edge_m = self._person_edge(seen.board)
             self._track_motion(t)
             if self.target.latched and self.phase in (Phase.APPROACH, Phase.GRASP, Phase.CLOSE):
-                self._follow_hand(result)
+                self._follow_hand(result, t)
             if result.ok:
                 seen.last_board_t = t
             if result.ok and result.grasp is not None:
@@ -268,7 +272,7 @@ class HandoffMachine:
             return None
         return np.mean([h for _, h in track], axis=0)
 
-    def _follow_hand(self, result: PerceptionResult) -> None:
+    def _follow_hand(self, result: PerceptionResult, t: float) -> None:
         """A latched target follows the tracked hand's mean over ``HAND_MEAN_S``, from that
         mean at the latch (the board is rigid in the hand), and stays on the board's visible
         plane (when the perceived plane can be that board: ``PLANE_GATE_DEG``); the perceived
@@ -290,6 +294,7 @@ class HandoffMachine:
             n = np.asarray(plane.normal, dtype=float)
             if abs(float(n @ target.rotation[:, 0])) >= math.cos(math.radians(PLANE_GATE_DEG)):
                 p = p - (float(n @ p) + float(plane.offset)) * n
+                self.latch.plane_t = t
         cfg = self.config
         tau = cfg.target_filter_tau_s
         alpha = 1.0 if tau == 0.0 else 1.0 - math.exp(-cfg.dt_s / tau)
@@ -521,6 +526,15 @@ class HandoffMachine:
         since = self.fingers_blocked_since
         return since is not None and k.t - since >= FINGERS_PERSIST_S
 
+    def guard_board_turned(self, k: Cycle) -> bool:
+        """The board is seen on this cycle, but the latched target has not been kept on its
+        plane for ``BOARD_TURNED_S``: the board turned out of the latched grasp's plane
+        (``PLANE_GATE_DEG``), and the straight-in backs off to take it afresh."""
+        since, seen = self.latch.plane_t, self.seen
+        if since is None or seen.board is None or seen.board_t != k.t:
+            return False
+        return k.t - since >= BOARD_TURNED_S
+
     def guard_at_grasp(self, k: Cycle) -> bool:
         """The TCP is within the grasp tolerances of the grasp pose, and the arm (its joint
         encoders) no more than ``grasp_settle_m`` short of it along the approach (more behind
@@ -707,6 +721,8 @@ class HandoffMachine:
             axis=axis,
         )
         self.latch.edge_m = self._person_edge(self.seen.board)
+        if self.seen.board is not None:
+            self.latch.plane_t = self.seen.board_t
 
     # --- entering a phase -------------------------------------------------------------------
 
@@ -768,6 +784,13 @@ class HandoffMachine:
 # The hidden fingers' zone must overlap the grasp this long before the straight-in gives up
 # (a frame or two of a thumb seen too far out is not enough) [s].
 FINGERS_PERSIST_S = 0.15
+# A latched target whose board is seen but has not been a plane it can be kept on (within
+# PLANE_GATE_DEG of the latched board normal) for this long [s] is given up: the board turned
+# with the wrist out of the grasp's plane, and the target, following the tracked hand alone,
+# leaves the board (in ``drift_approach`` seed 3042 by 40-50 mm, the pads then closing beside
+# the board, toward the palm: ``missed``). Ten frames at 30 Hz: one frame's other surface
+# (steep seed 7026) is not enough.
+BOARD_TURNED_S = 0.3
 
 # Phases in which the fingers are at the board, and in which the gripper is closed.
 CONTACT_PHASES = (Phase.GRASP, Phase.CLOSE, Phase.RELEASE_WAIT)

@@ -65,6 +65,7 @@ TRANSITIONS: tuple[Transition, ...] = (
     T(P.GRASP,        "board_moved",        P.BACK_OFF,     R.WITHDRAWN),
     T(P.GRASP,        "hand_moving",        P.BACK_OFF,     R.HAND_MOVING),
     T(P.GRASP,        "fingers_in_the_way", P.BACK_OFF,     R.FINGERS_IN_THE_WAY, "switch_grasp"),
+    T(P.GRASP,        "board_turned",       P.BACK_OFF,     R.BOARD_TURNED),
     T(P.GRASP,        "at_grasp",           P.CLOSE,        R.AT_GRASP),
     T(P.GRASP,        "stalled",            P.BACK_OFF,     R.UNREACHABLE, "count_retry"),
     T(P.CLOSE,        "hand_withheld",      P.BACK_OFF,     R.HAND_NOT_OFFERED),

@@ -37,6 +37,7 @@ class Reason(enum.StrEnum):
     HAND_MOVING = "hand_moving"  # the hand moves too fast to be grasped (still reaching)
     WITHDRAWN = "withdrawn"  # the board (or the hand) moved away from where it was latched
     FINGERS_IN_THE_WAY = "fingers_in_the_way"  # the pads would close on the hidden fingers
+    BOARD_TURNED = "board_turned"  # the seen board turned out of the latched grasp's plane
     AT_GRASP = "at_grasp"  # the TCP reached the grasp pose
     MISSED = "missed"  # the fingers closed on nothing (driver past gripper_empty_rad)
     BLOCKED = "blocked"  # the pads stopped wider than a board: something else is between

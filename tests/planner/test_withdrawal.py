@@ -17,7 +17,7 @@ import pytest
 from perception import Capsule, GraspFrame, PerceptionResult, Plane, Skeleton, Sphere, Status
 from planner import ControllerConfig, Phase
 from planner.grasp_pose import GripperAxes
-from planner.handoff import HAND_WITHDRAW_FACTOR, Cycle, HandoffMachine
+from planner.handoff import BOARD_TURNED_S, HAND_WITHDRAW_FACTOR, Cycle, HandoffMachine
 from tests.planner.handoff_sim import ELBOW_TO_HAND_M, NOMINAL_GRASP, grasp_rotation
 
 Z = np.array([-1.0, 0.0, 0.0])  # grasp z: from the board toward the robot (world -x)
@@ -171,15 +171,23 @@ def test_a_plane_that_cannot_be_the_latched_board_does_not_move_the_target(
     normal: np.ndarray, offset_m: float
 ) -> None:
     """Near the gripper the segmentation can return another surface; the latched target
-    follows the hand and ignores it (projected onto it, it was dragged along the board)."""
+    follows the hand and ignores it (projected onto it, it was dragged along the board), and
+    a plane that stays turned out of the grasp's for ``BOARD_TURNED_S`` (the board turned in
+    the hand, or only that surface is seen) backs the straight-in off (``board_turned``)."""
     m, t = latched_machine()
     latched = m.target.position.copy()
     other = board()
     p = latched + offset_m * np.array([0.0, 0.0, 1.0])
     other = dataclasses.replace(other, plane=Plane(normal, -float(normal @ p), 100))
-    run(m, t, other, n=60)
+    short = round(BOARD_TURNED_S / m.config.dt_s) - 2
+    t = run(m, t, other, n=short)
     assert m.phase is Phase.GRASP
     assert np.linalg.norm(m.target.position - latched) < 1e-6
+    t = run(m, t, board(), n=1)  # one frame of the board: the count starts again
+    t = run(m, t, other, n=short)
+    assert m.phase is Phase.GRASP
+    run(m, t, other, n=short)
+    assert m.phase is Phase.BACK_OFF and m.reason == "board_turned"
     # A plane that can be the board, even centimetres off the target, still holds it.
     m, t = latched_machine()
     near = dataclasses.replace(
