@@ -47,7 +47,7 @@ def _counter() -> tuple[Any, list[str]]:
 
 
 def warm() -> list[str]:
-    """Run the warm-up episode and full-frame update; the kernels compiled meanwhile."""
+    """Run the warm-up episode; the kernels it compiled (none when the cache was warm)."""
     from numba.core import event
 
     from jarvis_mj.episode.loop import build_episode

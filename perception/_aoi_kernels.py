@@ -257,9 +257,7 @@ def nearer_share(
     whose depth is valid (> 0) and nearer than the nearest of the box's corners: something
     in front of the box. 0 when the window is out of view or empty. Every pixel counts (no
     stride). ``intr`` = (fx, fy, cx, cy)."""
-    ok, r0, r1, c0, c1, z_near, _ = _window_of(
-        box_lo, box_hi, wfc, intr[0], intr[1], intr[2], intr[3], width, height, min_z
-    )
+    ok, r0, r1, c0, c1, z_near, _ = aoi_window(box_lo, box_hi, wfc, intr, width, height, min_z)
     area = (r1 - r0) * (c1 - c0)
     if not ok or area <= 0:
         return 0.0

@@ -196,8 +196,7 @@ class HandoffMachine:
         self.phase, self.reason = Phase.WAIT, Reason.RESET
         self.phase_t: float | None = None
         self.seen, self.attempts, self.latch = _Seen(), _Attempts(), _Latch()
-        self.goal_p = np.array(self.config.ready_position_m) + self.ready_offset
-        self.goal_r = self.ready_rotation.copy()
+        self._go_ready()  # goal_p, goal_r: the ready pose
         self.grasp_pose: np.ndarray | None = None  # (4, 4) TCP pose of the grasp
         self.waypoint: np.ndarray | None = None  # BACK_OFF's first goal: out along grasp +z
         self.opening = False  # BACK_OFF waits for the gripper to open before moving
