@@ -344,7 +344,7 @@ def build_episode(
     names = SceneNames()
     controller = HandoffController(build_planning_model(spec.scene), controller_config(spec))
     # The robot's knowledge of itself: its own model (a second copy of the planning model).
-    body = RobotBody(build_planning_model(spec.scene))
+    body = RobotBody(build_planning_model(spec.scene), copy=False)
     human = HumanScript(model, spec.human, names)
     arm_qadr = [model.joint(j).qposadr[0] for j in names.arm_joints]
     data.qpos[arm_qadr] = controller.ready_q

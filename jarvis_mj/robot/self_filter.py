@@ -60,6 +60,9 @@ class RobotBody:
             Menagerie parts); a private copy is kept, the caller's model is never written.
         names: the robot's names in ``model``.
         geom_groups: the geom groups a depth sensor sees.
+        copy: False hands ``model`` over (a model nobody else holds, such as a fresh
+            :func:`~jarvis_mj.sim.scene.build_planning_model`): no second copy (about 55 ms of
+            an episode's build for the Menagerie meshes). It is then never written either.
 
     Attributes:
         geoms: (G,) ids of the robot geoms the camera sees.
@@ -71,11 +74,13 @@ class RobotBody:
         model: mujoco.MjModel,
         names: RobotNames | None = None,
         geom_groups: tuple[int, ...] = CAMERA_GEOM_GROUPS,
+        *,
+        copy: bool = True,
     ) -> None:
         if not isinstance(model, mujoco.MjModel):
             raise ConfigError(f"model must be a mujoco.MjModel; got {type(model).__name__}")
         self.names = n = names or RobotNames()
-        self.model = m = _copy_model(model)
+        self.model = m = _copy_model(model) if copy else model
         self.data = mujoco.MjData(m)
         try:
             arm = [m.joint(j).id for j in n.arm_joints]

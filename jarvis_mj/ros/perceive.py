@@ -148,7 +148,7 @@ class _SelfMask:
         yaw = math.atan2(rot[1, 0], rot[0, 0])
         x, y, z = (float(v) for v in base[:3, 3])
         cfg = SceneConfig(robot=RobotConfig(base_pos=(x, y, z), base_yaw_rad=yaw))
-        self.filter = SelfFilter(RobotBody(build_planning_model(cfg)))
+        self.filter = SelfFilter(RobotBody(build_planning_model(cfg), copy=False))
 
     def mask(self, bf: BagFrame, perceiver: Perceiver) -> np.ndarray | None:
         assert bf.joints is not None

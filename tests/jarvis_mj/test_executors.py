@@ -26,16 +26,10 @@ def test_unknown_executor_and_stray_address_are_clear_errors() -> None:
         execute([("nominal", 0)], lambda job: {}, 1, executor="process", address="x:1")
 
 
-def test_ray_gives_the_same_records_as_the_process_pool(tmp_path: Path) -> None:
-    pytest.importorskip("ray", reason="the optional extra 'ray' is not installed")
-    jobs = dict(scenarios=["withhold", "nominal"], episodes=1, workers=2, seed=1000, progress=False)
-    pool = run_batch(json_path=tmp_path / "pool.jsonl", **jobs)  # type: ignore[arg-type]
-    ray = run_batch(json_path=tmp_path / "ray.jsonl", executor="ray", **jobs)  # type: ignore[arg-type]
-    assert _seeded(pool) == _seeded(ray)
-    assert len((tmp_path / "ray.jsonl").read_text().splitlines()) == 2
-
-
-def test_a_killed_ray_worker_is_retried_and_every_episode_reported_once(tmp_path: Path) -> None:
+def test_ray_retries_a_killed_worker_and_gives_the_process_pools_records(tmp_path: Path) -> None:
+    """One Ray instance for both claims (each start of one costs about 20 s of CPU on top of its
+    episodes): a worker killed while it runs an episode is retried, every episode is reported
+    exactly once, and the records (the retried one too) equal the process pool's."""
     pytest.importorskip("ray", reason="the optional extra 'ray' is not installed")
     import psutil
 
@@ -51,15 +45,18 @@ def test_a_killed_ray_worker_is_retried_and_every_episode_reported_once(tmp_path
                 killed.append(proc.info["pid"])
                 return
 
-    out = tmp_path / "kill.jsonl"
-    # Full sensing keeps each episode busy for seconds (a window-sensed "mine!" episode senses
-    # nothing and can finish before the first record is reported), so a worker is caught busy.
-    records = run_batch(
-        ["withhold"], 3, out, workers=2, seed=1000, progress=False, executor="ray",
-        on_record=kill_a_busy_worker, sensing="full",
-    )  # fmt: skip
+    # A window-sensed "mine!" episode senses nothing and ends in about a second, so when the
+    # first record comes in the other worker is still busy with a nominal episode (a few
+    # seconds of sensing and planning): that is the worker killed.
+    jobs = dict(scenarios=["withhold", "nominal"], episodes=2, workers=2, seed=1000, progress=False)
+    pool = run_batch(json_path=tmp_path / "pool.jsonl", **jobs)  # type: ignore[arg-type]
+    out = tmp_path / "ray.jsonl"
+    ray = run_batch(
+        json_path=out, executor="ray", on_record=kill_a_busy_worker, **jobs  # type: ignore[arg-type]
+    )
     assert killed, "no busy Ray worker was found to kill"
     lines = [json.loads(line) for line in out.read_text().splitlines()]
-    assert sorted(r["seed"] for r in lines) == [1000, 1001, 1002]  # each exactly once
-    assert sorted(r["seed"] for r in records) == [1000, 1001, 1002]
+    seeds = [("withhold", 1000), ("withhold", 1001), ("nominal", 1000), ("nominal", 1001)]
+    assert sorted((r["scenario"], r["seed"]) for r in lines) == sorted(seeds)  # each exactly once
     assert all(r["outcome"] != "crash" for r in lines), [r.get("reason") for r in lines]
+    assert _seeded(pool) == _seeded(ray)
