@@ -52,7 +52,10 @@ def test_ray_retries_a_killed_worker_and_gives_the_process_pools_records(tmp_pat
     pool = run_batch(json_path=tmp_path / "pool.jsonl", **jobs)  # type: ignore[arg-type]
     out = tmp_path / "ray.jsonl"
     ray = run_batch(
-        json_path=out, executor="ray", on_record=kill_a_busy_worker, **jobs  # type: ignore[arg-type]
+        json_path=out,
+        executor="ray",
+        on_record=kill_a_busy_worker,
+        **jobs,  # type: ignore[arg-type]
     )
     assert killed, "no busy Ray worker was found to kill"
     lines = [json.loads(line) for line in out.read_text().splitlines()]
