@@ -155,15 +155,23 @@ def measure(sensing: str, reps: int, n: int) -> dict[str, float]:
     walls, sims, bases, recs, parts = [], [], [], [], []
     plain: list[tuple[float, float, dict[str, float]]] = []
     multi: list[tuple[float, float, dict[str, float]]] = []
+    main_runs: list[tuple[float, float, dict[str, float]]] = []
     for i in range(reps):
-        wall, sim, part = timed_episode("nominal", i, sensing)
+        runs: list[tuple[list[tuple[float, float, dict[str, float]]], dict[str, bool]]] = [
+            (main_runs, {})
+        ]
+        if sensing == "window":  # the other casts of the same depth, on the same episode
+            runs += [(plain, {"ray_cache": False}), (multi, {"compiled": False})]
+        # Each seed's casts in a turned order (the host's speed drifts over a run; each
+        # cast takes each place equally often).
+        for k in range(len(runs)):
+            into, kwargs = runs[(i + k) % len(runs)]
+            into.append(timed_episode("nominal", i, sensing, **kwargs))
+    for wall, sim, part in main_runs:
         walls.append(wall)
         sims.append(sim)
         bases.append(part["sense_s"] + part["physics_step_s"])
         parts.append(part)
-        if sensing == "window":  # the other casts of the same depth, on the same episode
-            plain.append(timed_episode("nominal", i, sensing, ray_cache=False))
-            multi.append(timed_episode("nominal", i, sensing, compiled=False))
     # Recording last: the recorder's background threads would slow the timed episodes above.
     for i in range(reps):
         recs.append(episode_cost("nominal", i, sensing, record=True)[0])
