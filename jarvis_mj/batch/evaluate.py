@@ -408,6 +408,10 @@ class ScenarioSummary(SuccessSummary):
     peak_contact_force_n: float | None = None
     """The largest robot-human contact force of any episode [N] (0 when none touched; None
     when no record has the figure)."""
+    peak_speed_within_30cm_m_s: float | None = None
+    """The largest speed of a robot point within 30 cm of the person in any episode [m/s]
+    (the records' ``peak_speed_within_30cm_m_s``, to be held below ISO/TS 15066's transient
+    limits: ``jarvis_mj.episode.safety``; None when no record has the figure)."""
     timeout_waits: dict[str, int] = dataclasses.field(default_factory=dict)
     """Of the episodes that timed out in WAIT, how many by why the robot waited longest
     (their records' ``wait_s``)."""
@@ -481,6 +485,7 @@ def summarize(records: list[dict[str, Any]], group_by: str | None = None) -> lis
                 left_handed=(sum(1 for r in lefts if r.get("success")), len(lefts)),
                 timeout_waits=dict(sorted(waits.items(), key=lambda kv: (-kv[1], kv[0]))),
                 peak_contact_force_n=_peak_force(rs),
+                peak_speed_within_30cm_m_s=_peak(rs, "peak_speed_within_30cm_m_s"),
             )
         )
     return out
@@ -494,6 +499,12 @@ def _peak_force(records: list[dict[str, Any]]) -> float | None:
     return max(float(r.get("peak_contact_force_n") or 0.0) for r in records)
 
 
+def _peak(records: list[dict[str, Any]], key: str) -> float | None:
+    """The largest ``key`` of ``records`` (None when no record has a value)."""
+    vals = [float(r[key]) for r in records if r.get(key) is not None]
+    return max(vals) if vals else None
+
+
 def _f(v: float | None, fmt: str) -> str:
     return "-" if v is None else format(v, fmt)
 
@@ -503,10 +514,10 @@ def format_table(summaries: list[ScenarioSummary]) -> str:
     lefties = any(s.left_handed[1] for s in summaries)
     head = (
         "| scenario | n | success | 95% CI | failures | back-offs | time to handover [s] | "
-        "worst clearance [mm] | peak contact force [N] | perception p50/p99 [ms] | "
-        "IK p50/p99 [ms] |"
+        "worst clearance [mm] | peak contact force [N] | peak speed within 30 cm [m/s] | "
+        "perception p50/p99 [ms] | IK p50/p99 [ms] |"
         + (" left-handed success |" if lefties else "")
-        + "\n|---|---:|---:|---|---|---|---:|---:|---:|---:|---:|"
+        + "\n|---|---:|---:|---|---|---|---:|---:|---:|---:|---:|---:|"
         + ("---:|" if lefties else "")
         + "\n"
     )
@@ -522,7 +533,7 @@ def format_table(summaries: list[ScenarioSummary]) -> str:
             f"| {s.scenario} | {s.n} | {100 * s.rate:.0f}% | "
             f"{100 * s.ci95[0]:.0f}-{100 * s.ci95[1]:.0f}% | {fails} | {backs} | "
             f"{_f(s.mean_time_to_handover_s, '.2f')} | {_f(clear, '.0f')} | "
-            f"{_f(s.peak_contact_force_n, '.0f')} | "
+            f"{_f(s.peak_contact_force_n, '.0f')} | {_f(s.peak_speed_within_30cm_m_s, '.2f')} | "
             f"{_f(s.perception_p50_ms, '.2f')}/{_f(s.perception_p99_ms, '.2f')} | "
             f"{_f(s.ik_p50_ms, '.2f')}/{_f(s.ik_p99_ms, '.2f')} |{left}"
         )

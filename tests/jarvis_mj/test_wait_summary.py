@@ -42,3 +42,19 @@ def test_the_table_names_the_causes_of_timeouts_in_wait() -> None:
     assert "timeout 4 (in WAIT: grasp_set_in_hand 2, target_too_small 1)" in row
     (ok,) = summarize([records[-1]])
     assert ok.timeout_waits == {} and "in WAIT" not in format_table([ok])
+
+
+def test_the_table_gives_each_scenarios_peak_speed_near_the_person() -> None:
+    """The eval table's speed column: the largest robot point speed within 30 cm of the person
+    over the scenario's episodes (an episode that never came near has none)."""
+    records = [_record(k, "success", "HOLD", {}) for k in range(3)]
+    for r, v in zip(records, (0.18, 0.23, None), strict=True):
+        r["peak_speed_within_30cm_m_s"] = v
+    (s,) = summarize(records)
+    assert s.peak_speed_within_30cm_m_s == 0.23
+    table = format_table([s])
+    header, _, row = table.splitlines()
+    col = header.split(" | ").index("peak speed within 30 cm [m/s]")
+    assert row.split(" | ")[col] == "0.23"
+    (old,) = summarize([_record(9, "success", "HOLD", {})])  # records without the figure
+    assert old.peak_speed_within_30cm_m_s is None
