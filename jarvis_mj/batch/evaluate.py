@@ -22,7 +22,7 @@ import re
 import signal
 import sys
 import traceback
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -279,7 +279,7 @@ def _append(fd: int, data: bytes) -> None:
 def batch_records(
     json_path: Path,
     scenarios: Iterable[str],
-    episodes: int,
+    episodes: int | Mapping[str, int],
     seed: int = 0,
     sensing: str = DEFAULT_SENSING,
     variant: str = DEFAULT_VARIANT,
@@ -298,13 +298,34 @@ def batch_records(
     ]
 
 
-def _jobs(scenarios: Iterable[str], episodes: int, seed: int) -> list[tuple[str, int]]:
+def _jobs(
+    scenarios: Iterable[str], episodes: int | Mapping[str, int], seed: int
+) -> list[tuple[str, int]]:
+    if isinstance(episodes, Mapping):
+        return [(s, seed + i) for s in scenarios for i in range(episodes[s])]
     return [(s, seed + i) for s in scenarios for i in range(episodes)]
+
+
+def _check_episodes(scenarios: list[str], episodes: int | Mapping[str, int]) -> None:
+    """:class:`ConfigError` unless ``episodes`` is a count of at least 1, or a mapping that
+    gives each of ``scenarios`` (and nothing else) one."""
+    if not isinstance(episodes, Mapping):
+        if episodes < 1:
+            raise ConfigError(f"--episodes must be at least 1; got {episodes}")
+        return
+    if set(episodes) != set(scenarios):
+        raise ConfigError(
+            f"episodes per scenario must name each scenario run ({sorted(set(scenarios))}); "
+            f"got {sorted(episodes)}"
+        )
+    bad = {k: v for k, v in episodes.items() if not isinstance(v, int) or v < 1}
+    if bad:
+        raise ConfigError(f"episodes per scenario must be integers of at least 1; got {bad}")
 
 
 def run_batch(
     scenarios: list[str],
-    episodes: int,
+    episodes: int | Mapping[str, int],
     json_path: Path,
     workers: int | None = None,
     seed: int = 0,
@@ -320,6 +341,9 @@ def run_batch(
 ) -> list[dict[str, Any]]:
     """Run ``episodes`` seeds (``seed``, ``seed + 1``, ...) of each scenario with one
     ``variant`` of the robot (:mod:`jarvis_mj.config.variants`: a built-in name or a file path).
+    ``episodes`` may give each scenario a count of its own (a mapping from every name in
+    ``scenarios``): one batch, one set of worker processes, for all of them (a worker's first
+    episode costs several seconds more than the rest: the Menagerie meshes and the kernels).
 
     Each finished episode is appended to ``json_path`` at once, whichever executor
     (``jarvis_mj.batch.executors``: "process" pool or "ray") ran it. Returns all records of this
@@ -333,8 +357,7 @@ def run_batch(
     """
     if sensing not in SENSING_MODES:
         raise ConfigError(f"--sensing must be one of {list(SENSING_MODES)}; got {sensing!r}")
-    if episodes < 1:
-        raise ConfigError(f"--episodes must be at least 1; got {episodes}")
+    _check_episodes(scenarios, episodes)
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ConfigError(f"--workers must be at least 1; got {workers}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -63,3 +64,22 @@ def test_ray_retries_a_killed_worker_and_gives_the_process_pools_records(tmp_pat
     assert sorted((r["scenario"], r["seed"]) for r in lines) == sorted(seeds)  # each exactly once
     assert all(r["outcome"] != "crash" for r in lines), [r.get("reason") for r in lines]
     assert _seeded(pool) == _seeded(ray)
+
+
+def test_one_batch_runs_a_count_of_episodes_per_scenario(tmp_path: Path) -> None:
+    """``episodes`` as a mapping: each scenario its own count, in one batch (the regression
+    test's rounds); a resumed batch with more asked runs only the new seeds."""
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    for path in (a, b):  # nominal episodes cut to 2 s: a second of CPU each
+        path.write_text(f'name = "{path.stem}"\ntime_limit_s = 2.0\n')
+    sa, sb = str(a), str(b)
+    out = tmp_path / "per.jsonl"
+    records = run_batch([sa, sb], {sa: 1, sb: 2}, out, workers=1, seed=50, progress=False)
+    assert sorted((r["_job"], r["seed"]) for r in records) == [(sa, 50), (sb, 50), (sb, 51)]
+    more = run_batch([sa], {sa: 2}, out, workers=1, seed=50, resume=True, progress=False)
+    assert sorted(r["seed"] for r in more) == [50, 51]
+    assert len(out.read_text().splitlines()) == 4  # seed 51 of a alone was run
+    with pytest.raises(ConfigError, match=r"must name each scenario run \(\['nominal'\]\)"):
+        run_batch(["nominal"], {"withhold": 1}, out, workers=1, progress=False)
+    with pytest.raises(ConfigError, match=re.escape("integers of at least 1; got {'nominal': 0}")):
+        run_batch(["nominal"], {"nominal": 0}, out, workers=1, progress=False)

@@ -231,12 +231,15 @@ def test_the_rounds_run_each_scenario_until_its_verdict(
     every seed from 1000 on runs once, a scenario stops at its verdict, and failures extend it."""
     failing_seeds = {"boards": {1003}, "steep": {1000, 1004}, "tilted": {1001, 1002, 1005, 1006}}
     ran: list[tuple[str, int]] = []
+    calls: list[list[str]] = []
 
     def fake_run_batch(names, n, path, *, seed, resume, **_):  # type: ignore[no-untyped-def]
         assert resume and seed == SEED and path == tmp_path / "r.jsonl"
+        assert set(n) == set(names)  # one batch a round, each scenario its own count
+        calls.append(names)
         out = []
         for name in names:
-            for s in range(seed, seed + n):
+            for s in range(seed, seed + n[name]):
                 if (name, s) not in ran:
                     ran.append((name, s))
                 ok = s not in failing_seeds.get(name, set())
@@ -254,6 +257,7 @@ def test_the_rounds_run_each_scenario_until_its_verdict(
     assert counts["boards"] == 17 + 1  # one failure: 17 successes
     assert counts["steep"] == 32 + 2  # two failures in the first round: 32 successes
     assert counts["tilted"] == 9  # its 4th failure, 7th seed, in the first round's 9
+    assert calls == [list(CASES), ["boards", "steep"]]  # one batch a round
 
 
 def _workers() -> int:
@@ -266,22 +270,19 @@ def _workers() -> int:
 
 def run_sequential(path: Path) -> tuple[dict[str, bool], list[dict[str, Any]]]:
     """Run each scenario's seeds in rounds until its verdict is decided: each round runs, for
-    every undecided scenario, the episodes it still needs to pass (scenarios needing the same
-    count share one ``run_batch``; the file is resumed between rounds, so no episode runs twice).
-    Returns the verdicts and every record run, in :data:`CASES` order by seed."""
+    every undecided scenario, the episodes it still needs to pass, in one ``run_batch`` (one
+    set of worker processes: a worker's first episode costs several seconds more than the
+    rest); the file is resumed between rounds, so no episode runs twice. Returns the verdicts
+    and every record run, in :data:`CASES` order by seed."""
     path.unlink(missing_ok=True)  # a file left by an earlier run is not resumed
     records: dict[tuple[str, int], dict[str, Any]] = {}
     verdicts: dict[str, bool] = {}
     want = {name: design[0] for name, (_, _, design) in CASES.items()}  # episodes to have run
     while want:
-        rounds: dict[int, list[str]] = {}
-        for name, n in want.items():
-            rounds.setdefault(n, []).append(name)
-        for n, names in sorted(rounds.items(), reverse=True):
-            for r in run_batch(
-                names, n, path, workers=_workers(), seed=SEED, resume=True, progress=False
-            ):
-                records.setdefault((r["_job"], r["seed"]), r)  # a crash stays reported
+        for r in run_batch(
+            list(want), want, path, workers=_workers(), seed=SEED, resume=True, progress=False
+        ):
+            records.setdefault((r["_job"], r["seed"]), r)  # a crash stays reported
         want = {}
         for name, (_, _, design) in CASES.items():
             if name in verdicts:
