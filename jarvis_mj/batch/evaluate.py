@@ -17,6 +17,7 @@ import dataclasses
 import fcntl
 import functools
 import json
+import numbers
 import os
 import re
 import signal
@@ -28,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from jarvis_mj.batch.executors import check_executor, execute
-from jarvis_mj.batch.stats import SuccessSummary, summed_counts, wilson_interval
+from jarvis_mj.batch.stats import SuccessSummary, finite_values, summed_counts, wilson_interval
 from jarvis_mj.config.scenario import load_scenario
 from jarvis_mj.config.variants import DEFAULT_VARIANT, load_variant
 from jarvis_mj.episode.scoring import OUTCOMES
@@ -318,7 +319,11 @@ def _check_episodes(scenarios: list[str], episodes: int | Mapping[str, int]) -> 
             f"episodes per scenario must name each scenario run ({sorted(set(scenarios))}); "
             f"got {sorted(episodes)}"
         )
-    bad = {k: v for k, v in episodes.items() if not isinstance(v, int) or v < 1}
+    bad = {
+        k: v
+        for k, v in episodes.items()
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1
+    }
     if bad:
         raise ConfigError(f"episodes per scenario must be integers of at least 1; got {bad}")
 
@@ -523,8 +528,8 @@ def _peak_force(records: list[dict[str, Any]]) -> float | None:
 
 
 def _peak(records: list[dict[str, Any]], key: str) -> float | None:
-    """The largest ``key`` of ``records`` (None when no record has a value)."""
-    vals = [float(r[key]) for r in records if r.get(key) is not None]
+    """The largest finite ``key`` of ``records`` (None when no record has one)."""
+    vals = finite_values(records, key)
     return max(vals) if vals else None
 
 

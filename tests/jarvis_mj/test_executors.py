@@ -46,10 +46,12 @@ def test_ray_retries_a_killed_worker_and_gives_the_process_pools_records(tmp_pat
                 killed.append(proc.info["pid"])
                 return
 
-    # A window-sensed "mine!" episode senses nothing and ends in about a second, so when the
-    # first record comes in the other worker is still busy with a nominal episode (a few
-    # seconds of sensing and planning): that is the worker killed.
-    jobs = dict(scenarios=["withhold", "nominal"], episodes=2, workers=2, seed=1000, progress=False)
+    # The jobs go scenario by scenario: the two workers start the window-sensed "mine!"
+    # episode (it senses nothing and ends in about a second) and the first nominal one (a few
+    # seconds of sensing and planning), so when the first record comes in the worker still
+    # busy is the nominal one's: that is the worker killed.
+    counts = {"withhold": 1, "nominal": 3}
+    jobs = dict(scenarios=list(counts), episodes=counts, workers=2, seed=1000, progress=False)
     pool = run_batch(json_path=tmp_path / "pool.jsonl", **jobs)  # type: ignore[arg-type]
     out = tmp_path / "ray.jsonl"
     ray = run_batch(
@@ -60,7 +62,7 @@ def test_ray_retries_a_killed_worker_and_gives_the_process_pools_records(tmp_pat
     )
     assert killed, "no busy Ray worker was found to kill"
     lines = [json.loads(line) for line in out.read_text().splitlines()]
-    seeds = [("withhold", 1000), ("withhold", 1001), ("nominal", 1000), ("nominal", 1001)]
+    seeds = [("withhold", 1000), ("nominal", 1000), ("nominal", 1001), ("nominal", 1002)]
     assert sorted((r["scenario"], r["seed"]) for r in lines) == sorted(seeds)  # each exactly once
     assert all(r["outcome"] != "crash" for r in lines), [r.get("reason") for r in lines]
     assert _seeded(pool) == _seeded(ray)
