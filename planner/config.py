@@ -133,9 +133,8 @@ class ControllerConfig:
             stayed within ``offer_settle_m`` [m] for ``offer_settle_s`` [s] (the person has
             finished reaching out; 0 s turns the check off).
         grasp_max_offer_speed_m_s: in GRASP, a board faster than this (the least-squares
-            speed of the perceived board over ``planner.handoff.MOTION_WINDOW_S``, each slope
-            less its standard error: under heavy depth noise a board must move about one
-            standard error, 0.06-0.09 m/s, faster to count) makes the robot back off
+            speed of the perceived board over ``planner.handoff.MOTION_WINDOW_S``) makes the
+            robot back off
             (``hand_moving``), and in APPROACH it keeps the target from latching [m/s]: a
             person reaching out again is not chased with open fingers at the board. The
             default sits between a drifting hand (the ``drift`` scenarios sway at <= 0.05 m/s)

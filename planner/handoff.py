@@ -324,17 +324,11 @@ class HandoffMachine:
             track.popleft()
 
     def board_speed_m_s(self) -> float:
-        """Speed of the perceived board [m/s] that its track's noise can vouch for:
-        least-squares slopes over the last ``MOTION_WINDOW_S``, along the grasp z of its
-        person-side edge (the gripper, coming from the robot's side, hides only the other
-        one), across it of its centroid (which the gripper's occlusion shifts along z), each
-        shrunk toward 0 by its own standard error (from the fit's residuals). The depth
-        image's board is steadier than the tracked hand, whose jitter a person's reach cannot
-        be told from, but not steady under heavy depth noise: as perception segments more or
-        less of the board its edge jumps by centimetres from frame to frame, and in
-        ``noisy_depth`` seed 200002 the raw slopes of a board held still read up to
-        0.22 m/s (their standard error 0.06-0.09), past ``grasp_max_offer_speed_m_s``. A board that
-        moves steadily has small residuals, so its slopes keep their size. 0 until the track
+        """Speed of the perceived board [m/s], least-squares slopes over the last
+        ``MOTION_WINDOW_S``: along the grasp z, of its person-side edge (the gripper, coming
+        from the robot's side, hides only the other one); across it, of its centroid (which
+        the gripper's occlusion shifts along z). The depth image's board is steadier than the
+        tracked hand, whose jitter a person's reach cannot be told from. 0 until the track
         spans most of that window."""
         track, axis = self.seen.motion_track, self._motion_axis()
         if axis is None or len(track) < 3:
@@ -342,15 +336,13 @@ class HandoffMachine:
         if track[-1][0] - track[0][0] < SETTLE_SPAN_FRACTION * MOTION_WINDOW_S:
             return 0.0
         ts = np.array([s[0] for s in track])
+        dt = ts - ts.mean()
         edges = np.array([s[1] for s in track])
         centroids = np.array([s[2] for s in track])
-        # Two directions across the grasp z, in which the centroid's motion is measured.
-        a = np.asarray(axis, dtype=float)
-        u = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
-        u /= norm(u)
-        w = np.cross(a, u)
-        series = np.column_stack([edges, centroids @ u, centroids @ w])
-        return float(np.hypot.reduce(_shrunk_slopes(ts, series)))
+        v_edge = float(dt @ (edges - edges.mean())) / float(dt @ dt)
+        v_centroid = dt @ (centroids - centroids.mean(axis=0)) / float(dt @ dt)
+        across = v_centroid - float(v_centroid @ axis) * axis
+        return math.hypot(v_edge, norm(across))
 
     def _offer_settled(self) -> bool:
         """The perceived grasp stayed within ``offer_settle_m`` of its latest position for
@@ -804,20 +796,6 @@ CONTACT_PHASES = (Phase.GRASP, Phase.CLOSE, Phase.RELEASE_WAIT)
 GRIPPER_CLOSED_PHASES = (Phase.CLOSE, Phase.RELEASE_WAIT, Phase.RETREAT, Phase.HOLD)
 
 _Fn = Callable[[HandoffMachine, Cycle], object]
-
-
-def _shrunk_slopes(ts: np.ndarray, series: np.ndarray) -> np.ndarray:
-    """Least-squares slopes of the columns of ``series`` (n, k) against ``ts`` (n,), each
-    shrunk toward 0 by its standard error (the residuals' variance over n - 2 degrees of
-    freedom, over the spread of ``ts``); (k,). Exact lines keep their slopes."""
-    dt = ts - ts.mean()
-    sxx = float(dt @ dt)
-    y = series - series.mean(axis=0)
-    slope = (dt @ y) / sxx
-    resid = y - np.outer(dt, slope)
-    dof = max(len(ts) - 2, 1)
-    se = np.sqrt(np.sum(resid * resid, axis=0) / dof / sxx)
-    return np.sign(slope) * np.maximum(np.abs(slope) - se, 0.0)
 
 
 def _method(prefix: str, name: str) -> _Fn:

@@ -10,7 +10,6 @@ follows it on the board's plane.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -69,22 +68,14 @@ def cycle(t: float, tcp: np.ndarray, rot: np.ndarray | None = None) -> Cycle:
     return Cycle(t, np.asarray(tcp, float), np.eye(3) if rot is None else rot, 0.0, 0.0)
 
 
-def latched_machine(
-    jitter_m: float = 0.0,
-    seed: int = 0,
-    cfg: ControllerConfig | None = None,
-    frame: Callable[[], PerceptionResult] | None = None,
-) -> tuple[HandoffMachine, float]:
+def latched_machine(jitter_m: float = 0.0, seed: int = 0) -> tuple[HandoffMachine, float]:
     """A machine that has followed a still board to its pre-grasp and latched it (GRASP);
-    the tracked hand jitters by ``jitter_m`` (per axis, normal); ``frame`` makes each frame
-    seen (default: :func:`board`)."""
-    cfg = cfg or ControllerConfig()
+    the tracked hand jitters by ``jitter_m`` (per axis, normal)."""
+    cfg = ControllerConfig()
     m = HandoffMachine(cfg, GripperAxes(0, 2, 1.0), np.eye(3))
     rng = np.random.default_rng(seed)
 
     def seen() -> PerceptionResult:
-        if frame is not None:
-            return frame()
         return board(hand_shift=rng.normal(0.0, jitter_m, 3)) if jitter_m else board()
 
     t = 0.0
