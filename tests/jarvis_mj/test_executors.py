@@ -27,10 +27,12 @@ def test_unknown_executor_and_stray_address_are_clear_errors() -> None:
         execute([("nominal", 0)], lambda job: {}, 1, executor="process", address="x:1")
 
 
-def test_ray_retries_a_killed_worker_and_gives_the_process_pools_records(tmp_path: Path) -> None:
-    """One Ray instance for both claims (each start of one costs about 20 s of CPU on top of its
-    episodes): a worker killed while it runs an episode is retried, every episode is reported
-    exactly once, and the records (the retried one too) equal the process pool's."""
+def test_ray_retries_a_killed_worker_and_gives_the_same_records(tmp_path: Path) -> None:
+    """One Ray instance for both claims: a worker killed while it runs an episode is retried,
+    every episode is reported exactly once, and the records (the retried one too) equal those
+    of the same jobs run in this process (``_run_one``, as each pool worker runs them). The
+    reference runs here, not in a pool: a spawned worker's first episode costs about 5 s of
+    CPU more than the rest, and under the suite's load the test took 236 s with one."""
     pytest.importorskip("ray", reason="the optional extra 'ray' is not installed")
     import psutil
 
@@ -46,26 +48,25 @@ def test_ray_retries_a_killed_worker_and_gives_the_process_pools_records(tmp_pat
                 killed.append(proc.info["pid"])
                 return
 
-    # The jobs go scenario by scenario: the two workers start the window-sensed "mine!"
-    # episode (it senses nothing and ends in about a second) and the first nominal one (a few
-    # seconds of sensing and planning), so when the first record comes in the worker still
-    # busy is the nominal one's: that is the worker killed.
-    counts = {"withhold": 1, "nominal": 3}
-    jobs = dict(scenarios=list(counts), episodes=counts, workers=2, seed=1000, progress=False)
-    pool = run_batch(json_path=tmp_path / "pool.jsonl", **jobs)  # type: ignore[arg-type]
+    # The two workers start the window-sensed "mine!" episode (it senses nothing and ends in
+    # about a second) and the nominal one (a few seconds of sensing and planning), so when the
+    # first record comes in the worker still busy is the nominal one's: that is the one killed.
+    jobs = dict(scenarios=["withhold", "nominal"], episodes=1, seed=1000, progress=False)
+    here = run_batch(json_path=tmp_path / "here.jsonl", workers=1, **jobs)  # type: ignore[arg-type]
     out = tmp_path / "ray.jsonl"
     ray = run_batch(
         json_path=out,
+        workers=2,
         executor="ray",
         on_record=kill_a_busy_worker,
         **jobs,  # type: ignore[arg-type]
     )
     assert killed, "no busy Ray worker was found to kill"
     lines = [json.loads(line) for line in out.read_text().splitlines()]
-    seeds = [("withhold", 1000), ("nominal", 1000), ("nominal", 1001), ("nominal", 1002)]
-    assert sorted((r["scenario"], r["seed"]) for r in lines) == sorted(seeds)  # each exactly once
+    seeds = [("nominal", 1000), ("withhold", 1000)]
+    assert sorted((r["scenario"], r["seed"]) for r in lines) == seeds  # each exactly once
     assert all(r["outcome"] != "crash" for r in lines), [r.get("reason") for r in lines]
-    assert _seeded(pool) == _seeded(ray)
+    assert _seeded(here) == _seeded(ray)
 
 
 def test_one_batch_runs_a_count_of_episodes_per_scenario(tmp_path: Path) -> None:
