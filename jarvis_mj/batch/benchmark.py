@@ -30,6 +30,7 @@ from jarvis_mj.batch.stats import (
     SuccessSummary,
     finite_values,
     fisher_p,
+    peak_value,
     summed_counts,
     wilson_interval,
 )
@@ -97,10 +98,6 @@ def summarize_variant(
     clear = finite_values(records, "min_clearance_m")
     grasp = finite_values(records, "grasp_error_m")
 
-    def peak(key: str) -> float | None:
-        vals = finite_values(records, key)
-        return max(vals) if vals else None
-
     p = None
     if ours is not None and variant.ref != DEFAULT_VARIANT:
         k0 = sum(1 for r in ours if r.get("success"))
@@ -117,9 +114,9 @@ def summarize_variant(
         median_clearance_m=statistics.median(clear) if clear else None,
         worst_clearance_m=min(clear) if clear else None,
         median_grasp_error_m=statistics.median(grasp) if grasp else None,
-        peak_speed_within_10cm_m_s=peak("peak_speed_within_10cm_m_s"),
-        peak_speed_within_30cm_m_s=peak("peak_speed_within_30cm_m_s"),
-        peak_contact_force_n=peak("peak_contact_force_n"),
+        peak_speed_within_10cm_m_s=peak_value(records, "peak_speed_within_10cm_m_s"),
+        peak_speed_within_30cm_m_s=peak_value(records, "peak_speed_within_30cm_m_s"),
+        peak_contact_force_n=peak_value(records, "peak_contact_force_n"),
         back_offs=summed_counts(records, "back_offs"),
         p_vs_ours=p,
         per_scenario=per,

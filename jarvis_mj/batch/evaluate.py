@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from jarvis_mj.batch.executors import check_executor, execute
-from jarvis_mj.batch.stats import SuccessSummary, finite_values, summed_counts, wilson_interval
+from jarvis_mj.batch.stats import SuccessSummary, peak_value, summed_counts, wilson_interval
 from jarvis_mj.config.scenario import load_scenario
 from jarvis_mj.config.variants import DEFAULT_VARIANT, load_variant
 from jarvis_mj.episode.scoring import OUTCOMES
@@ -513,7 +513,7 @@ def summarize(records: list[dict[str, Any]], group_by: str | None = None) -> lis
                 left_handed=(sum(1 for r in lefts if r.get("success")), len(lefts)),
                 timeout_waits=dict(sorted(waits.items(), key=lambda kv: (-kv[1], kv[0]))),
                 peak_contact_force_n=_peak_force(rs),
-                peak_speed_within_30cm_m_s=_peak(rs, "peak_speed_within_30cm_m_s"),
+                peak_speed_within_30cm_m_s=peak_value(rs, "peak_speed_within_30cm_m_s"),
             )
         )
     return out
@@ -525,12 +525,6 @@ def _peak_force(records: list[dict[str, Any]]) -> float | None:
     if not any("peak_contact_force_n" in r for r in records):
         return None
     return max(float(r.get("peak_contact_force_n") or 0.0) for r in records)
-
-
-def _peak(records: list[dict[str, Any]], key: str) -> float | None:
-    """The largest finite ``key`` of ``records`` (None when no record has one)."""
-    vals = finite_values(records, key)
-    return max(vals) if vals else None
 
 
 def _f(v: float | None, fmt: str) -> str:

@@ -24,6 +24,7 @@ __all__ = [
     "finite_values",
     "fisher_p",
     "fisher_power",
+    "peak_value",
     "summed_counts",
     "wilson_interval",
 ]
@@ -75,6 +76,12 @@ def finite_values(records: Iterable[Mapping[str, Any]], key: str) -> list[float]
     non-numbers skipped)."""
     vals = [r.get(key) for r in records]
     return [float(v) for v in vals if isinstance(v, int | float) and math.isfinite(v)]
+
+
+def peak_value(records: Iterable[Mapping[str, Any]], key: str) -> float | None:
+    """The largest finite number under ``key`` in the records (None when none has one)."""
+    vals = finite_values(records, key)
+    return max(vals) if vals else None
 
 
 def summed_counts(records: Iterable[Mapping[str, Any]], key: str) -> dict[str, int]:
