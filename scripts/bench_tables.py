@@ -370,6 +370,33 @@ def _cameras(f: _Reader) -> list[str]:
     ]
 
 
+def _regression(f: _Reader) -> list[str]:
+    rows = [
+        [
+            label,
+            f(f"{k}_episodes"),
+            f(f"{k}_wall_s", 3),
+            f(f"{k}_cpu_s", 3),
+            f(f"{k}_power_min", 3),
+            f(f"{k}_passed"),
+        ]
+        for k, label in (
+            ("sequential", "stopping rules (the regression test)"),
+            ("fixed", "fixed batch (issue 14)"),
+        )
+        if f.has(f"{k}_episodes")
+    ]
+    return [
+        f"The regression test's batch against the fixed batch it replaced, on the same seeds "
+        f"with {f('workers')} workers, one after the other in one run: time ratio "
+        f"{f('time_ratio', 3)}, CPU ratio {f('cpu_ratio', 3)} (goal: <= 0.5 with at least the "
+        "fixed batch's power; power: the least chance, over the scenarios, to fail a system 15 "
+        "points below its threshold):",
+        "",
+        *_table(["batch", "episodes", "wall [s]", "CPU [s]", "power", "passed"], rows),
+    ]
+
+
 BENCHES: dict[str, Callable[[_Reader], list[str]]] = {
     "perception": _perception,
     "planner": _planner,
@@ -377,6 +404,7 @@ BENCHES: dict[str, Callable[[_Reader], list[str]]] = {
     "self_filter": _self_filter,
     "ros": _ros,
     "cameras": _cameras,
+    "regression": _regression,
 }
 """Bench name (``bench/NAME.py`` writes ``bench/results/NAME.json``) -> its table formatter."""
 

@@ -38,7 +38,7 @@ SCENARIOS = [
 
 README = ROOT / "README.md"
 FIGURES = ROOT / "docs" / "figures.md"
-BENCH_NAMES = ("perception", "planner", "loop", "self_filter", "ros", "cameras")
+BENCH_NAMES = ("perception", "planner", "loop", "self_filter", "ros", "cameras", "regression")
 
 
 def _fail(why: str, path: Path) -> NoReturn:

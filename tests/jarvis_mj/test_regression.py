@@ -47,8 +47,9 @@ its seeds are always 1000 onwards, so a given code runs the same episodes.
 ``test_the_rules_take_half_the_episodes_of_the_fixed_batch`` recompute all of it;
 ``test_the_walk_is_exact`` checks the sums against scipy's binomial and against every
 sequence of a small rule. At 10 episodes, the size before issue 14, a system at 0.75 passed a
-0.90 threshold 24% of the time. The batch takes about half the fixed batch's 9 minutes on 2
-cores; it is marked ``slow`` (``pytest -m "not slow"`` skips it locally; CI runs it), and the
+0.90 threshold 24% of the time. ``bench/regression.py`` times this batch against the fixed one
+side by side, on the same seeds and workers (``bench/results/regression.json``, shown in
+docs/figures.md); it is marked ``slow`` (``pytest -m "not slow"`` skips it locally; CI runs it), and the
 suite starts it first (tests/conftest.py) so that the other tests use the cores it leaves.
 """
 
