@@ -46,10 +46,12 @@ __all__ = [
     "Split",
     "VariantSummary",
     "builtin_splits",
+    "cell_robot_mass_kg",
     "format_benchmark",
     "format_run",
     "iso_limits",
     "load_split",
+    "lowest_transient_speed_limit_m_s",
     "plot_variants",
     "run_benchmark",
     "summarize_variant",
@@ -209,18 +211,33 @@ def plot_variants(summaries: Sequence[VariantSummary]) -> Figure:
     )
 
 
-def iso_limits() -> str:
-    """The ISO/TS 15066 limits table for the cell's robot (its effective mass from the model's
-    link masses, the gripper and a default board as payload)."""
-    from jarvis_mj.episode.safety import iso_limits_table, robot_effective_mass_kg
+def cell_robot_mass_kg() -> float:
+    """The cell's robot's effective mass for a transient contact (ISO/TS 15066 eq. A.5): from
+    the model's link masses, with the gripper and a default board as payload [kg]."""
+    from jarvis_mj.episode.safety import robot_effective_mass_kg
     from jarvis_mj.sim.scene import SceneConfig, SceneNames, build_physics
 
     names = SceneNames()
     model = build_physics(SceneConfig()).compile()
-    mass = robot_effective_mass_kg(
+    return robot_effective_mass_kg(
         model, names.robot_prefix, f"{names.robot_prefix}gripper/", (names.board_body,)
     )
-    return iso_limits_table(mass)
+
+
+def lowest_transient_speed_limit_m_s() -> float:
+    """The least of the ISO/TS 15066 transient speed limits of the regions a handover exposes
+    (hands, lower arms, upper arms) against the cell's robot [m/s]."""
+    from jarvis_mj.episode.safety import ISO_TS_15066_REGIONS, transient_speed_limit_m_s
+
+    mass = cell_robot_mass_kg()
+    return min(transient_speed_limit_m_s(r, mass) for r in ISO_TS_15066_REGIONS)
+
+
+def iso_limits() -> str:
+    """The ISO/TS 15066 limits table for the cell's robot (:func:`cell_robot_mass_kg`)."""
+    from jarvis_mj.episode.safety import iso_limits_table
+
+    return iso_limits_table(cell_robot_mass_kg())
 
 
 def format_run(run: dict[str, Any]) -> str:

@@ -3,10 +3,12 @@
 Each scenario has a threshold and a stopping rule (:data:`CASES`). Its episodes run in seed order
 (1000, 1001, ...) and it stops as soon as its verdict is decided: with ``f`` failures so far it
 passes once it has ``design[f]`` successes, and it fails at its ``len(design)``-th failure
-(:func:`verdict`). Zero ``hand_contact`` and zero crashes anywhere. The measured table is
-printed (``pytest -s -n 0``: xdist's workers do not pass it on) and written to
-``regression_table.md``, with the records as ``regression.jsonl`` (in ``$JARVIS_REGRESSION_OUT``
-or the test's temp dir). The batch runs in the default (window) sensing mode.
+(:func:`verdict`). Zero ``hand_contact`` and zero crashes anywhere, and no robot point within
+30 cm of the person as fast as the least ISO/TS 15066 transient speed limit (issue 31). The
+measured table is printed (``pytest -s -n 0``: xdist's workers do not pass it on) and written
+to ``regression_table.md``, with the records as ``regression.jsonl`` (in
+``$JARVIS_REGRESSION_OUT`` or the test's temp dir). The batch runs in the default (window)
+sensing mode.
 
 Thresholds. Issue 5's goals are nominal >= 95%; tilted, boards, drift, noisy_skeleton,
 noisy_depth, withdraw >= 90%; withhold and no_release 100% correct behaviour; issues 15-18 add
@@ -66,6 +68,7 @@ from typing import Any
 
 import pytest
 
+from jarvis_mj.batch.benchmark import lowest_transient_speed_limit_m_s
 from jarvis_mj.batch.evaluate import format_table, run_batch, summarize
 
 SHORTFALL = 0.15  # the drop below a threshold the batch must catch ...
@@ -320,6 +323,15 @@ def test_success_rates(tmp_path: Path) -> None:
         if r["_job"] not in WITHDRAWING and (r.get("back_offs") or {}).get("withdrawn")
     ]
     assert not withdrawn, f"'withdrawn' back-offs where nobody withdraws: {withdrawn}"
+    # Slow near the person (issue 31): in every episode the fastest robot point within 30 cm
+    # of the person stays below the least ISO/TS 15066 transient speed limit against this robot.
+    limit = lowest_transient_speed_limit_m_s()
+    fast = [
+        (r["_job"], r["seed"], r["peak_speed_within_30cm_m_s"])
+        for r in records
+        if (r.get("peak_speed_within_30cm_m_s") or 0.0) >= limit
+    ]
+    assert not fast, f"faster than {limit:.2f} m/s within 30 cm of the person: {fast}"
     assert {r.get("sensing") for r in records} == {"window"}  # the default mode is tested
     assert set(verdicts) == set(CASES)
     failing = {s.scenario: f"{s.successes}/{s.n}" for s in summaries if not verdicts[s.scenario]}

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from jarvis_mj.batch.benchmark import cell_robot_mass_kg, lowest_transient_speed_limit_m_s
 from jarvis_mj.episode.loop import build_episode
 from jarvis_mj.episode.safety import (
     ISO_TS_15066_REGIONS,
@@ -70,6 +71,16 @@ def test_iso_limits() -> None:
         "wrist_3_link"))  # fmt: skip
     mass = robot_effective_mass_kg(ep.model, "robot/", "robot/gripper/", ("board/board",))
     assert arm / 2 < mass < arm / 2 + 2.0  # the 2F-85 is about 1 kg, the board 30 g
+
+
+def test_the_lowest_transient_limit_is_the_upper_arms() -> None:
+    # The regression test holds every episode's speed near the person under it: the upper arms'
+    # limit (the softest region against this robot's mass), about 1.15 m/s in docs/benchmark.md.
+    mass = cell_robot_mass_kg()
+    upper = transient_speed_limit_m_s(ISO_TS_15066_REGIONS[2], mass)
+    assert ISO_TS_15066_REGIONS[2].name == "upper arms and elbow joints"
+    assert lowest_transient_speed_limit_m_s() == pytest.approx(upper, rel=1e-12)
+    assert 1.0 < upper < 1.3
 
 
 def test_every_speed_is_taken_at_a_point_on_the_robot_geom() -> None:
