@@ -61,8 +61,8 @@ class RobotBody:
         names: the robot's names in ``model``.
         geom_groups: the geom groups a depth sensor sees.
         copy: False hands ``model`` over (a model nobody else holds, such as a fresh
-            :func:`~jarvis_mj.sim.scene.build_planning_model`): no second copy (about 55 ms of
-            an episode's build for the Menagerie meshes). It is then never written either.
+            :func:`~jarvis_mj.sim.scene.build_planning_model`): no second copy. It is then
+            never written either.
 
     Attributes:
         geoms: (G,) ids of the robot geoms the camera sees.

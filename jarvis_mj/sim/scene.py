@@ -479,8 +479,9 @@ def build_planning_model(cfg: SceneConfig | None = None) -> mujoco.MjModel:
 
     Each call returns a model of its own (its users write into theirs). The model depends on
     the timestep and where the robot stands only, so it is compiled once per process and
-    copied: compiling the Menagerie meshes costs about five times the copy, and an episode
-    builds two.
+    copied (an episode builds two). It holds the geoms that collide or that a depth sensor
+    sees, not the Menagerie's visual-only meshes (``MjSpec.discard_visual``): a copy costs
+    about 8 ms instead of 30-50.
     """
     cfg = cfg or SceneConfig()
     key = (float(cfg.timestep_s), cfg.robot)
@@ -520,4 +521,9 @@ def _compile_planning_model(cfg: SceneConfig) -> mujoco.MjModel:
         g = body.add_geom(name=geom_name, type=gtype, size=size)
         g.contype, g.conaffinity = 1, 1
         g.rgba = [0.2, 0.9, 0.3, 0.4]
+    # Without the Menagerie's visual geoms (no contacts, group 2: no depth sensor sees them,
+    # CAMERA_GEOM_GROUPS) and the meshes only they use: 34 of the 60 geoms and 92% of the
+    # mesh vertices, which nothing that plans or filters reads (the body inertias are the
+    # models' explicit ones), while every copy of the model and its kinematics paid for them.
+    spec.discard_visual()
     return spec.compile()

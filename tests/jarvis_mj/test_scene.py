@@ -16,6 +16,7 @@ from jarvis_mj.sim.scene import (
     SceneNames,
     build_physics,
     build_planning_model,
+    robot_spec,
 )
 from models import scene_xml
 from planner import RobotNames
@@ -64,6 +65,52 @@ def test_planning_model_steps_without_warnings() -> None:
         assert g.contype[0] and g.conaffinity[0]
     assert model.nmocap == 2
     assert "human" not in " ".join(model.body(i).name for i in range(model.nbody))
+
+
+def test_planning_model_keeps_what_collides_or_is_seen_and_poses_it_as_the_robot() -> None:
+    """The planning model drops the Menagerie's visual-only geoms and their meshes (a copy of it
+    is made twice an episode); every robot geom that collides or that a depth sensor sees is
+    kept, in its body, with its shape, posed exactly as in the full robot model, and the
+    bodies keep their masses."""
+    model = build_planning_model()
+    full = robot_spec().compile()
+    robot = RobotNames().robot_prefix
+
+    def wanted(m: mujoco.MjModel, g: int) -> bool:
+        return bool(m.geom_contype[g] or m.geom_conaffinity[g] or m.geom_group[g] in (0, 1, 3))
+
+    assert not [g for g in range(model.ngeom) if model.geom_group[g] == 2]
+    assert model.nmeshvert < full.nmeshvert / 5  # most vertices were the visual meshes'
+    pairs = []  # (geom in full, the same geom in the planning model)
+    for b in range(1, full.nbody):
+        body = model.body(robot + full.body(b).name).id
+        assert model.body_mass[body] == full.body_mass[b]
+        mine = [g for g in range(full.ngeom) if full.geom_bodyid[g] == b and wanted(full, g)]
+        theirs = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
+        assert len(mine) == len(theirs), full.body(b).name
+        pairs += list(zip(mine, theirs, strict=True))
+    assert len(pairs) >= 20
+    for a, b in pairs:
+        assert full.geom_type[a] == model.geom_type[b]
+        np.testing.assert_array_equal(full.geom_size[a], model.geom_size[b])
+    rng = np.random.default_rng(3)
+    d_full, d_plan = mujoco.MjData(full), mujoco.MjData(model)
+    assert model.nq == full.nq  # the planning model adds only mocap bodies to the robot
+    base_f, base_p = 1, model.body(robot + full.body(1).name).id
+    for _ in range(5):
+        q = rng.uniform(-2.0, 2.0, full.nq)
+        d_full.qpos[:], d_plan.qpos[:] = q, q
+        mujoco.mj_kinematics(full, d_full)
+        mujoco.mj_kinematics(model, d_plan)
+        # The robot stands at the configured base pose in the planning model: in the base's
+        # frame every kept geom is where it is in the full model.
+        rf, rp = d_full.xmat[base_f].reshape(3, 3), d_plan.xmat[base_p].reshape(3, 3)
+        for a, b in pairs:
+            np.testing.assert_allclose(
+                rf.T @ (d_full.geom_xpos[a] - d_full.xpos[base_f]),
+                rp.T @ (d_plan.geom_xpos[b] - d_plan.xpos[base_p]),
+                atol=1e-12,
+            )
 
 
 def test_scene_xml_composes_the_menagerie_parts() -> None:
