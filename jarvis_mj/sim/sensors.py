@@ -114,6 +114,26 @@ class DepthNoise:
         return z.astype(np.float32, copy=False)
 
 
+_PIXEL_RAYS: dict[CameraIntrinsics, np.ndarray] = {}
+_PIXEL_RAYS_KEPT = 8  # camera models a process keeps the rays of (7 MB each at 640 x 480)
+
+
+def pixel_rays(k: CameraIntrinsics) -> np.ndarray:
+    """(H, W, 3) the ray through every pixel centre in the optical frame, unit optical z
+    (read-only: computed once per process for each camera, shared by its episodes)."""
+    rays = _PIXEL_RAYS.get(k)
+    if rays is None:
+        cols, rows = np.meshgrid(np.arange(k.width), np.arange(k.height))
+        rays = np.stack(
+            [(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones((k.height, k.width))], axis=-1
+        )
+        rays.setflags(write=False)
+        if len(_PIXEL_RAYS) >= _PIXEL_RAYS_KEPT:
+            del _PIXEL_RAYS[next(iter(_PIXEL_RAYS))]
+        _PIXEL_RAYS[k] = rays
+    return rays
+
+
 def camera_intrinsics(
     model: mujoco.MjModel, camera: str, width: int, height: int
 ) -> CameraIntrinsics:
@@ -196,11 +216,7 @@ class DepthCamera:
             self._option.geomgroup[g] = 1
         self._option.sitegroup[:] = 0
         self._geomgroup = np.asarray(self._option.geomgroup, dtype=np.uint8).copy()
-        # Ray directions in the optical frame for every pixel centre, unit optical z: (H, W, 3).
-        cols, rows = np.meshgrid(np.arange(width), np.arange(height))
-        self._rays_optical = np.stack(
-            [(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones((height, width))], axis=-1
-        )
+        self._rays_optical = pixel_rays(k)
         self._caster = WindowCaster(model, self._geomgroup, self._rays_optical, k, self.far_m)
 
     def set_ray_cache(self, enabled: bool, compiled: bool = True) -> None:

@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from jarvis_mj.episode.loop import build_episode
 from jarvis_mj.sim.raycast import WindowCaster, ray_directions
-from jarvis_mj.sim.sensors import world_from_optical
+from jarvis_mj.sim.sensors import pixel_rays, world_from_optical
+from perception import CameraIntrinsics
 
 
 def _plain(ep, **kw) -> WindowCaster:  # type: ignore[no-untyped-def]
@@ -314,3 +315,16 @@ def test_a_tangent_ray_hits_as_in_mujoco() -> None:
         want = mujoco.mju_rayGeom(pos, mat, size, o, d, kind)
         got = kernels._ray_primitive.py_func(kind, pos, mat, size, o, d, lp, lv)
         assert got == want, (kind, got, want)
+
+
+def test_pixel_rays_are_shared_read_only_and_through_the_pixel_centres() -> None:
+    k = CameraIntrinsics(fx=500.0, fy=480.0, cx=159.5, cy=119.5, width=320, height=240)
+    rays = pixel_rays(k)
+    assert rays.shape == (240, 320, 3) and not rays.flags.writeable
+    assert pixel_rays(CameraIntrinsics(**vars(k))) is rays  # one array per camera and process
+    v, u = 17, 301
+    np.testing.assert_array_equal(rays[v, u], [(u - 159.5) / 500.0, (v - 119.5) / 480.0, 1.0])
+    other = pixel_rays(
+        CameraIntrinsics(fx=500.0, fy=480.0, cx=160.0, cy=119.5, width=320, height=240)
+    )
+    assert other is not rays and other[0, 0, 0] == -160.0 / 500.0
