@@ -328,8 +328,17 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
 
 
+_VALIDATED: dict[tuple[str, str], Scenario] = {}  # (source, text) -> the scenario it validated to
+_VALIDATED_KEPT = 256
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name, or a TOML file by path; validated now, not at run time."""
+    """A built-in scenario by name, or a TOML file by path; validated now, not at run time.
+
+    The validation samples the defaults and both ends of every range (tens of ms); a process
+    that loads the same text again (every episode of a batch does) gets a copy of the
+    scenario it validated then, so a file edited meanwhile is read and validated anew.
+    """
     text: str
     source: str
     s = str(name_or_path)
@@ -344,6 +353,18 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             raise ConfigError(f"unknown scenario {s!r}; built-in scenarios: {', '.join(names)}")
         text = (resources.files("jarvis_mj.config") / "scenarios" / f"{s}.toml").read_text()
         source = f"<builtin {s}>"
+    known = _VALIDATED.get((source, text))
+    if known is not None:
+        return dataclasses.replace(known, table=copy.deepcopy(known.table))
+    scenario = _validated(text, source)
+    if len(_VALIDATED) >= _VALIDATED_KEPT:
+        del _VALIDATED[next(iter(_VALIDATED))]
+    _VALIDATED[(source, text)] = dataclasses.replace(scenario, table=copy.deepcopy(scenario.table))
+    return scenario
+
+
+def _validated(text: str, source: str) -> Scenario:
+    """The scenario ``text`` (read from ``source``) holds, validated (:func:`load_scenario`)."""
     try:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -268,3 +268,18 @@ def test_a_variant_overlays_one_section_of_the_scenarios_config(tmp_path: Path) 
         spec.controller.grasp_set, max_angle_deg=20.0, flip=True
     )  # the scenario's angles kept, the variant's values win
     assert out.controller == dataclasses.replace(spec.controller, grasp_set=expected)
+
+
+def test_a_scenario_loaded_again_is_a_copy_and_an_edited_file_is_validated_anew(
+    tmp_path: Path,
+) -> None:
+    first = load_scenario("people")
+    first.table["description"] = "changed by a user"
+    again = load_scenario("people")
+    assert again.table is not first.table and again.description != "changed by a user"
+    path = tmp_path / "mine.toml"
+    path.write_text('name = "mine"\ntime_limit_s = 5.0\n')
+    assert load_scenario(path).table["time_limit_s"] == 5.0
+    path.write_text('name = "mine"\ntime_limit_s = -1.0\n')  # the same path, now invalid
+    with pytest.raises(ConfigError, match="time_limit_s"):
+        load_scenario(path)
