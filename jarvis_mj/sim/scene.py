@@ -481,7 +481,7 @@ def build_planning_model(cfg: SceneConfig | None = None) -> mujoco.MjModel:
     the timestep and where the robot stands only, so it is compiled once per process and
     copied (an episode builds two). It holds the geoms that collide or that a depth sensor
     sees, not the Menagerie's visual-only meshes (``MjSpec.discard_visual``): a copy costs
-    about 8 ms instead of 30-50.
+    about 1 ms instead of 31 (2026-12-21, the 2-core machine).
     """
     cfg = cfg or SceneConfig()
     key = (float(cfg.timestep_s), cfg.robot)
