@@ -5,7 +5,7 @@ stopping rule decides it; the fixed batch of issue 14 ran a set count per scenar
 (``FIXED_EPISODES``, 350 episodes, passing at ``ceil(threshold * n)`` successes). This runs
 both on the same seeds (1000 onwards) with the same workers, one after the other in one
 process, and reports each one's wall time, CPU time (this process and its worker processes),
-episodes and verdicts, with the power and false-alarm rate each rule has by construction
+episodes and verdicts, with the power each rule has by construction
 (computed exactly by the test module's :func:`fail_probability`). Goal (issue 29): the
 regression test keeps or raises its power in half the fixed batch's time.
 
@@ -19,7 +19,6 @@ and ``date``.
 from __future__ import annotations
 
 import json
-import math
 import os
 import resource
 import sys
@@ -34,24 +33,14 @@ ROOT = Path(__file__).resolve().parents[1]
 # This folder holds planner.py and perception.py: keep them from shadowing the packages.
 sys.path[0] = str(ROOT)
 sys.path.insert(1, str(ROOT / "tests" / "jarvis_mj"))
+sys.path.insert(2, str(ROOT / "bench"))  # after the root, so the packages are not shadowed
 
 import test_regression as reg  # noqa: E402
+from loop import _machine  # noqa: E402
 
 from jarvis_mj.batch.evaluate import run_batch  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "regression.json"
-
-
-def _machine() -> dict[str, object]:
-    model = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cores": os.cpu_count(), "cpu": model}
 
 
 def _cpu_s() -> float:
@@ -71,12 +60,14 @@ def _timed(run: Any) -> tuple[Any, float, float]:
 
 
 def fixed_verdicts(records: list[dict[str, Any]]) -> dict[str, bool]:
-    """The fixed batch's verdicts: each scenario passes at ``ceil(threshold * n)`` successes of
-    its ``FIXED_EPISODES[name]`` episodes."""
+    """The fixed batch's verdicts: its rule (``test_regression.fixed``: pass at
+    ``ceil(threshold * n)`` of ``FIXED_EPISODES[name]``) walked over each scenario's episodes in
+    seed order (``test_regression.verdict``)."""
     out = {}
     for name, (threshold, _, _) in reg.CASES.items():
-        ok = sum(1 for r in records if r["_job"] == name and r["success"])
-        out[name] = ok >= math.ceil(threshold * reg.FIXED_EPISODES[name] - 1e-9)
+        run = sorted((r["seed"], bool(r["success"])) for r in records if r["_job"] == name)
+        passed, _ = reg.verdict(reg.fixed(threshold, reg.FIXED_EPISODES[name]), [x for _, x in run])
+        out[name] = bool(passed)
     return out
 
 
