@@ -138,6 +138,17 @@ class AoiConfig(_Section):
     the points, about the density the AoI has at 1.5 m (2.9 mm), where the accuracy goals
     are met too; beyond 1.05 m every pixel is read. The grasp's edge point is then found
     again among every pixel near it (coarse to fine)."""
+    grow_m: float = 0.1
+    """An AoI face the board cuts (its points on the cube's face spread at least
+    ``board.min_cut_m`` along it) is moved this far out on the next frames, while the board
+    still reaches it, and the crop reads the board beyond it [m]; 0: the paper's cube alone.
+    The cube reaches ~0.1 m plus the offset's horizontal part beyond the hand, and the
+    built-in boards run to 0.16 m, held at an edge with the palm centre ~5 cm behind it: in
+    a low offer (the forearm 50-60 degrees down, the offset mostly vertical) the cube's face
+    cut a 100 mm board 25-32 mm short of its far edge, the grasp set took the cut for the
+    edge, and the pads went in 33-40 mm deeper than planned, onto the fingers curled under
+    the board (``low_offer`` seeds 3018 and 3027, 8 and 11 N). 0.1 m holds a 0.16 m board
+    held at its edge whatever the forearm's pitch."""
     min_samples: int = 500
     """A strided crop with fewer points than this is read again at every pixel: the
     target covers few pixels (seen at a grazing angle, or mostly outside the image), so
@@ -148,6 +159,7 @@ class AoiConfig(_Section):
         "offset_m": _NON_NEGATIVE,
         "sample_spacing_m": _NON_NEGATIVE,
         "max_vertical_offset_m": _NON_NEGATIVE,
+        "grow_m": _NON_NEGATIVE,
         "min_samples": Range(0, integer=True),
     }
 
@@ -505,6 +517,7 @@ class PerceptionConfig(_Section):
             "aoi_max_vertical_offset_m": "aoi.max_vertical_offset_m",
             "aoi_sample_spacing_m": "aoi.sample_spacing_m",
             "aoi_min_samples": "aoi.min_samples",
+            "aoi_grow_m": "aoi.grow_m",
             "ransac_threshold_m": "ransac.threshold_m",
             "ransac_max_iterations": "ransac.max_iterations",
             "ransac_confidence": "ransac.confidence",

@@ -120,15 +120,20 @@ class Perceiver:
         )
         self._frame_config = config  # the config of the frame being perceived (_calibrated)
         self._frame_sigma = 0.0  # and the depth noise at its AoI [m]
+        self._frame_cube: Box | None = None  # and its AoI before any face moved out
         self._calibrated_configs: dict[tuple[float, int, int], PerceptionConfig] = {}
         # the last board taken: (normal (3,), reach beyond the hand [m], stamp [s])
         self._last_board: tuple[np.ndarray, float, float] | None = None
+        # How far each AoI face is moved out (lo x, y, z, hi x, y, z) [m]: the faces the
+        # last board taken cut (``aoi.grow_m``).
+        self._grow = np.zeros(6)
 
     def reset(self) -> None:
         """Clear the skeleton and plane filters (and reseed the generator if owned)."""
         self._skeleton_filter.reset()
         self._plane_filter.reset()
         self._last_board = None
+        self._grow = np.zeros(6)
         if self._own_rng:
             self.rng = np.random.default_rng(self.config.seed)
 
@@ -182,6 +187,12 @@ class Perceiver:
             return None
         if not hand_offered(skel.elbow, skel.hand, self._reference):
             return None
+        return self._grown(self._cube(skel))
+
+    def _cube(self, skel: Skeleton) -> Box:
+        """The AoI about the hand of ``skel`` before any face is moved out (the paper's cube,
+        ``aoi.max_vertical_offset_m`` applied)."""
+        cfg = self.config
         return aoi_box(
             skel.elbow,
             skel.hand,
@@ -190,6 +201,33 @@ class Perceiver:
             self._up,
             cfg.aoi.max_vertical_offset_m,
         )
+
+    def _grown(self, cube: Box) -> Box:
+        """``cube`` with the faces the last board cut moved out (``aoi.grow_m``)."""
+        grow = self._grow
+        if not grow.any():
+            return cube
+        lo = cube.center - cube.half_size - grow[:3]
+        hi = cube.center + cube.half_size + grow[3:]
+        return Box(center=0.5 * (lo + hi), half_size=0.5 * (hi - lo))
+
+    def _grow_faces(self, cube: Box, points: np.ndarray) -> None:
+        """Move out, for the next frames, each face of ``cube`` that the board ``points``
+        (M, 3) [m] cut: those within ``board.face_tolerance_m`` of it or beyond spread at
+        least ``board.min_cut_m`` along it (a corner poking out is no cut); the others go
+        back to the cube's."""
+        cfg = self.config
+        grow = np.zeros(6)
+        if cfg.aoi.grow_m > 0.0 and points.shape[0]:
+            tol, chord = cfg.board.face_tolerance_m, cfg.board.min_cut_m
+            lo = cube.center - cube.half_size + tol
+            hi = cube.center + cube.half_size - tol
+            for j in range(3):
+                for f, near in ((j, points[:, j] <= lo[j]), (j + 3, points[:, j] >= hi[j])):
+                    on = points[near]
+                    if on.shape[0] >= 2 and float(np.max(np.ptp(on, axis=0))) >= chord:
+                        grow[f] = cfg.aoi.grow_m
+        self._grow = grow
 
     def _refined(
         self,
@@ -289,6 +327,8 @@ class Perceiver:
             return clock.result(stop, found | {"plane": measured})
         plane = self._plane_stage(measured, board)
         found["plane"] = plane
+        assert self._frame_cube is not None
+        self._grow_faces(self._frame_cube, board.points)
 
         grasp = self._grasp_stage(frame, box, plane, board, skel, cloud.stride, self_mask)
         clock.lap("grasp")
@@ -316,16 +356,12 @@ class Perceiver:
         if cfg.hand.sphere:
             sphere = hand_sphere(elbow, hand, cfg.hand.sphere_radius_m, cfg.hand.sphere_offset_m)
         found["hand_sphere"] = sphere
-        box = aoi_box(
-            elbow,
-            hand,
-            cfg.aoi.size_m,
-            cfg.aoi.offset_m,
-            self._up,
-            cfg.aoi.max_vertical_offset_m,
-        )
+        cube = self._cube(skel)
+        self._frame_cube = cube
+        box = self._grown(cube)
         found["aoi"] = box
         if not hand_offered(elbow, hand, self._reference):
+            self._grow = np.zeros(6)  # "mine!": the offer is over
             return Status.HAND_NOT_OFFERED
         return box
 

@@ -46,6 +46,7 @@ FLAT_DEFAULTS = {
     "world_up": (0.0, 0.0, 1.0),
     "aoi_sample_spacing_m": 0.003,
     "aoi_min_samples": 500,
+    "aoi_grow_m": 0.1,
     "depth_min_m": 0.2,
     "depth_max_m": 6.0,
     "ransac_threshold_m": 0.005,
@@ -107,7 +108,7 @@ def _get(cfg: PerceptionConfig, path: str) -> object:
 def test_every_flat_field_has_a_place_and_keeps_its_default() -> None:
     moved = PerceptionConfig.MOVED_FIELDS
     assert set(moved) | TOP == set(FLAT_DEFAULTS) | {"robot_reference"}
-    assert set(moved).isdisjoint(TOP) and len(moved) + len(TOP) == 60
+    assert set(moved).isdisjoint(TOP) and len(moved) + len(TOP) == 61
     for old, default in FLAT_DEFAULTS.items():
         path = moved.get(old, old)
         value = _get(CFG, path)
