@@ -28,6 +28,7 @@ DEPARTURES = {
     "plain_ransac",
     "no_board_selection",
     "open_loop",
+    "cube_aoi",
 }
 
 
