@@ -141,7 +141,8 @@ class AoiConfig(_Section):
     grow_m: float = 0.1
     """An AoI face the board cuts (its points on the cube's face spread at least
     ``board.min_cut_m`` along it) is moved this far out on the next frames, while the board
-    still reaches it, and the crop reads the board beyond it [m]; 0: the paper's cube alone.
+    still reaches it, and the crop reads the board beyond it [m]; a frame without a board
+    taken returns the next one to the cube; 0: the paper's cube alone.
     The cube reaches ~0.1 m plus the offset's horizontal part beyond the hand, and the
     built-in boards run to 0.16 m, held at an edge with the palm centre ~5 cm behind it: in
     a low offer (the forearm 50-60 degrees down, the offset mostly vertical) the cube's face

@@ -212,10 +212,10 @@ class Perceiver:
         return Box(center=0.5 * (lo + hi), half_size=0.5 * (hi - lo))
 
     def _grow_faces(self, cube: Box, points: np.ndarray) -> None:
-        """Move out, for the next frames, each face of ``cube`` that the board ``points``
+        """Move out, for the next frame, each face of ``cube`` that the board ``points``
         (M, 3) [m] cut: those within ``board.face_tolerance_m`` of it or beyond spread at
-        least ``board.min_cut_m`` along it (a corner poking out is no cut); the others go
-        back to the cube's."""
+        least ``board.min_cut_m`` along it (a corner poking out is no cut); the others stay
+        the cube's. A grown face the board still reaches past the cube is grown again."""
         cfg = self.config
         grow = np.zeros(6)
         if cfg.aoi.grow_m > 0.0 and points.shape[0]:
@@ -300,6 +300,9 @@ class Perceiver:
         box = self._arm_stage(skel, found)
         if isinstance(box, Status):
             return clock.result(box, found)
+        # This frame's AoI holds the faces grown: a frame without a board taken leaves the
+        # next one the cube (a face grown onto something that is no board is not kept).
+        self._grow = np.zeros(6)
 
         found["camera_position"] = np.array(frame.world_from_camera[:3, 3], dtype=float)
         found["occlusion"] = occlusion_unchecked(frame, box)

@@ -99,3 +99,20 @@ def test_the_growth_ends_with_the_offer() -> None:
     mine = dataclasses.replace(skel, elbow=skel.hand, hand=skel.elbow)
     assert p.update(frame, mine).status is Status.HAND_NOT_OFFERED
     np.testing.assert_array_equal(p.expected_aoi(skel).half_size, cube.half_size)
+
+
+def test_a_frame_without_a_board_returns_to_the_cube() -> None:
+    sc = make_hand_scene(2, board_size_m=(0.16, 0.08), tilt_deg=10.0)
+    p = Perceiver(CFG)
+    cube = p.update(*_at(sc, 0)).aoi
+    grown = p.update(*_at(sc, 1)).aoi
+    assert not np.array_equal(grown.half_size, cube.half_size)
+    frame, skel = _at(sc, 2)
+    blank = dataclasses.replace(frame, depth_m=np.zeros_like(frame.depth_m))
+    r = p.update(blank, skel)  # nothing measured: no board taken on the grown AoI
+    assert r.status is Status.EMPTY_AOI
+    np.testing.assert_array_equal(r.aoi.half_size, grown.half_size)
+    np.testing.assert_array_equal(p.expected_aoi(skel).half_size, cube.half_size)
+    # the next frame with the board grows it again
+    p.update(*_at(sc, 3))
+    np.testing.assert_array_equal(p.expected_aoi(skel).half_size, grown.half_size)
