@@ -220,12 +220,17 @@ class Perceiver:
         grow = np.zeros(6)
         if cfg.aoi.grow_m > 0.0 and points.shape[0]:
             tol, chord = cfg.board.face_tolerance_m, cfg.board.min_cut_m
-            lo = cube.center - cube.half_size + tol
-            hi = cube.center + cube.half_size - tol
-            for j in range(3):
-                for f, near in ((j, points[:, j] <= lo[j]), (j + 3, points[:, j] >= hi[j])):
-                    on = points[near]
-                    if on.shape[0] >= 2 and float(np.max(np.ptp(on, axis=0))) >= chord:
+            lo = (cube.center - cube.half_size + tol).tolist()
+            hi = (cube.center + cube.half_size - tol).tolist()
+            for j in range(3):  # most frames: no point near any face, six reductions in all
+                # (a column's reduction: numpy's along axis 0 of (M, 3) costs ten times as much)
+                col = points[:, j]
+                for f, hit in ((j, float(col.min()) <= lo[j]), (j + 3, float(col.max()) >= hi[j])):
+                    if not hit:
+                        continue
+                    on = points[col <= lo[j] if f == j else col >= hi[j]]
+                    spread = max(float(np.ptp(on[:, k])) for k in range(3)) if len(on) else 0.0
+                    if spread >= chord:
                         grow[f] = cfg.aoi.grow_m
         self._grow = grow
 
