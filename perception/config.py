@@ -142,7 +142,10 @@ class AoiConfig(_Section):
     """An AoI face the board cuts (its points on the cube's face spread at least
     ``board.min_cut_m`` along it) is moved this far out on the next frames, while the board
     still reaches it, and the crop reads the board beyond it [m]; a frame without a board
-    taken returns the next one to the cube; 0: the paper's cube alone.
+    taken returns the next one to the cube; 0: the paper's cube alone. Only with
+    ``board.selection`` (a board chosen as held) and the built-in segmentation: the paper's
+    largest plane can be a bench top, and the AoI grown along it took in more bench
+    (``no_board_selection`` on the ``large`` split: 113 of 238 against 219).
     The cube reaches ~0.1 m plus the offset's horizontal part beyond the hand, and the
     built-in boards run to 0.16 m, held at an edge with the palm centre ~5 cm behind it: in
     a low offer (the forearm 50-60 degrees down, the offset mostly vertical) the cube's face

@@ -218,7 +218,11 @@ class Perceiver:
         the cube's. A grown face the board still reaches past the cube is grown again."""
         cfg = self.config
         grow = np.zeros(6)
-        if cfg.aoi.grow_m > 0.0 and points.shape[0]:
+        # Only along a board the selection chose as held (``board.selection``, the built-in
+        # segmentation): the paper's largest plane can be the bench top, and growing along
+        # it takes in more bench (``no_board_selection`` on the large split: 113 of 238).
+        chosen = cfg.board.selection and self.segmenter is None
+        if chosen and cfg.aoi.grow_m > 0.0 and points.shape[0]:
             tol, chord = cfg.board.face_tolerance_m, cfg.board.min_cut_m
             lo = (cube.center - cube.half_size + tol).tolist()
             hi = (cube.center + cube.half_size - tol).tolist()

@@ -116,3 +116,14 @@ def test_a_frame_without_a_board_returns_to_the_cube() -> None:
     # the next frame with the board grows it again
     p.update(*_at(sc, 3))
     np.testing.assert_array_equal(p.expected_aoi(skel).half_size, grown.half_size)
+
+
+def test_without_board_selection_nothing_grows() -> None:
+    """The paper's largest plane may be a bench top: the AoI is grown only along a board the
+    selection chose as held."""
+    sc = make_hand_scene(0, board_size_m=(0.16, 0.08), tilt_deg=10.0)
+    p = Perceiver(CFG.replace(board=CFG.board.replace(selection=False)))
+    first = p.update(*_at(sc, 0))
+    second = p.update(*_at(sc, 1))
+    assert first.status is Status.OK and not sc.inside_box(first.aoi)
+    np.testing.assert_array_equal(first.aoi.half_size, second.aoi.half_size)
