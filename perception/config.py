@@ -151,8 +151,8 @@ class AoiConfig(_Section):
     a low offer (the forearm 50-60 degrees down, the offset mostly vertical) the cube's face
     cut a 100 mm board 25-32 mm short of its far edge, the grasp set took the cut for the
     edge, and the pads went in 33-40 mm deeper than planned, onto the fingers curled under
-    the board (``low_offer`` seeds 3018 and 3027, 8 and 11 N). 0.1 m holds a 0.16 m board
-    held at its edge whatever the forearm's pitch."""
+    the board (``low_offer`` seeds 3018 and 3027, 8 and 11 N). With 0.1 m the AoI reaches
+    ~0.23 m past the hand point in such an offer, past a 0.16 m board held at its edge."""
     min_samples: int = 500
     """A strided crop with fewer points than this is read again at every pixel: the
     target covers few pixels (seen at a grazing angle, or mostly outside the image), so
