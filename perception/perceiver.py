@@ -120,7 +120,6 @@ class Perceiver:
         )
         self._frame_config = config  # the config of the frame being perceived (_calibrated)
         self._frame_sigma = 0.0  # and the depth noise at its AoI [m]
-        self._frame_cube: Box | None = None  # and its AoI before any face moved out
         self._calibrated_configs: dict[tuple[float, int, int], PerceptionConfig] = {}
         # the last board taken: (normal (3,), reach beyond the hand [m], stamp [s])
         self._last_board: tuple[np.ndarray, float, float] | None = None
@@ -306,9 +305,10 @@ class Perceiver:
         clock.lap("skeleton")
         if skel is None:
             return clock.result(Status.NO_SKELETON, found)
-        box = self._arm_stage(skel, found)
-        if isinstance(box, Status):
-            return clock.result(box, found)
+        boxes = self._arm_stage(skel, found)
+        if isinstance(boxes, Status):
+            return clock.result(boxes, found)
+        cube, box = boxes
         # This frame's AoI holds the faces grown: a frame without a board taken leaves the
         # next one the cube (a face grown onto something that is no board is not kept).
         self._grow = np.zeros(6)
@@ -339,8 +339,7 @@ class Perceiver:
             return clock.result(stop, found | {"plane": measured})
         plane = self._plane_stage(measured, board)
         found["plane"] = plane
-        assert self._frame_cube is not None
-        self._grow_faces(self._frame_cube, board.points)
+        self._grow_faces(cube, board.points)
 
         grasp = self._grasp_stage(frame, box, plane, board, skel, cloud.stride, self_mask)
         clock.lap("grasp")
@@ -354,10 +353,11 @@ class Perceiver:
             found["skeleton"] = skel
         return skel
 
-    def _arm_stage(self, skel: Skeleton, found: dict[str, object]) -> Box | Status:
+    def _arm_stage(self, skel: Skeleton, found: dict[str, object]) -> tuple[Box, Box] | Status:
         """Stages 2-3: the forearm capsule (published for every later status), the length
         check (``DEGENERATE_SKELETON``), the hand sphere, the AoI box and the "mine!" cue
-        (``HAND_NOT_OFFERED``). Returns the AoI, or the status to stop with."""
+        (``HAND_NOT_OFFERED``). Returns (the cube, the AoI: the cube with the faces the last
+        board cut moved out), or the status to stop with."""
         cfg = self.config
         elbow, hand = skel.elbow, skel.hand
         forearm: Capsule = forearm_capsule(elbow, hand, cfg.forearm.radius_m)
@@ -369,13 +369,12 @@ class Perceiver:
             sphere = hand_sphere(elbow, hand, cfg.hand.sphere_radius_m, cfg.hand.sphere_offset_m)
         found["hand_sphere"] = sphere
         cube = self._cube(skel)
-        self._frame_cube = cube
         box = self._grown(cube)
         found["aoi"] = box
         if not hand_offered(elbow, hand, self._reference):
             self._grow = np.zeros(6)  # "mine!": the offer is over
             return Status.HAND_NOT_OFFERED
-        return box
+        return cube, box
 
     def _crop_stage(
         self, frame: DepthFrame, box: Box, self_mask: np.ndarray | None
