@@ -896,6 +896,9 @@ class BoardScene(NamedTuple):
     """The unit elbow→hand direction."""
     origin: np.ndarray
     """The camera's optical centre [m]."""
+    known: np.ndarray
+    """(m, 4) float64, surfaces rejected as larger than the AoI on earlier frames: rows
+    ``(nx, ny, nz, offset)`` of planes ``n · p + offset = 0`` (m may be 0)."""
 
 
 class BoardParams(NamedTuple):
@@ -949,6 +952,12 @@ class BoardParams(NamedTuple):
     """Thickest thin structure [px] (``board.thin_px``)."""
     edge_on_margin: float
     """The edge-on candidate's handicap [m] (``board.edge_on_margin_m``)."""
+    known_cos: float
+    """cos of ``board.surface_match_deg``: a candidate's normal this close to a known
+    surface's..."""
+    known_dist: float
+    """...and its plane within this of it at the point nearest the hand [m]
+    (``board.surface_match_m``) is that surface."""
 
 
 class BoardChoice(NamedTuple):
@@ -969,9 +978,15 @@ class BoardChoice(NamedTuple):
     rows unused."""
     chosen: int
     """The chosen candidate's row of ``info``; -1 when none was made."""
+    normals: np.ndarray
+    """(rows of ``info``, 3) each candidate's plane normal (rows not made: zeros)."""
+    offsets: np.ndarray
+    """(rows of ``info``,) each candidate's plane offset [m]."""
 
 
-_Choice = tuple[int, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, int]
+_Choice = tuple[
+    int, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, int, np.ndarray, np.ndarray
+]
 """A :class:`BoardChoice`'s fields, as the compiled code returns them (numba boxes a
 NamedTuple by calling its class, ~0.5 µs; :func:`select_board` makes it)."""
 
@@ -1039,8 +1054,8 @@ def _select_board(
     *fields: Any,
 ) -> _Choice:
     """:func:`select_board`, its ``scene`` and ``params`` given as their ``fields``."""
-    scene = BoardScene(*fields[:5])
-    params = BoardParams(*fields[5:])
+    scene = BoardScene(*fields[:6])
+    params = BoardParams(*fields[6:])
 
     n = points.shape[0]
     selection = params.selection
@@ -1068,7 +1083,19 @@ def _select_board(
         made = _edge_on_round(points, rows, cols, draws[0], scene, params, eligible, cands, made)
     if made == 0:
         empty = np.zeros(n, np.bool_)
-        return SELECT_NO_PLANE, empty, np.zeros(3), 0.0, np.zeros((3, 2)), cands.info, -1
+        return (
+            SELECT_NO_PLANE,
+            empty,
+            np.zeros(3),
+            0.0,
+            np.zeros((3, 2)),
+            cands.info,
+            -1,
+            cands.normals,
+            cands.offsets,
+        )
+    if selection and scene.known.shape[0] > 0:
+        _mark_known(cands, made, scene, params)
     boards = 0
     for k in range(made):
         boards += cands.info[k, 0] == VERDICT_BOARD
@@ -1087,6 +1114,31 @@ def _select_board(
             params.behind_pixels,
         )
     return _choose(cands, made, selection, params.edge_on_margin)
+
+
+@jit_inline
+def _mark_known(cands: _Candidates, made: int, scene: BoardScene, params: BoardParams) -> None:
+    """A board (or too small a board) candidate in the plane of a surface rejected as larger
+    than the AoI on an earlier frame (``scene.known``) is that surface
+    (``VERDICT_SPANS``, column 6 of its row: 2): its plane's normal within ``params.known_cos``
+    of the surface's, and at its point nearest the hand within ``params.known_dist`` of it.
+    What hides one of a bench top's cuts does not make the bench a board."""
+    info, known, hand = cands.info, scene.known, scene.hand
+    for k in range(made):
+        if info[k, 0] != VERDICT_BOARD and info[k, 0] != VERDICT_SMALL:
+            continue
+        nk = cands.normals[k]
+        dk = nk[0] * hand[0] + nk[1] * hand[1] + nk[2] * hand[2] + cands.offsets[k]
+        # the hand projected onto the candidate's plane
+        px, py, pz = hand[0] - dk * nk[0], hand[1] - dk * nk[1], hand[2] - dk * nk[2]
+        for j in range(known.shape[0]):
+            cos = abs(known[j, 0] * nk[0] + known[j, 1] * nk[1] + known[j, 2] * nk[2])
+            if cos < params.known_cos:
+                continue
+            off = known[j, 0] * px + known[j, 1] * py + known[j, 2] * pz + known[j, 3]
+            if abs(off) <= params.known_dist:
+                info[k, 0], info[k, 6] = VERDICT_SPANS, 2.0
+                break
 
 
 @jit_inline
@@ -1353,4 +1405,14 @@ def _choose(cands: _Candidates, made: int, selection: bool, edge_on_margin: floa
     best_normal = cands.normals[best].copy()
     best_offset = cands.offsets[best]
     best_axes = cands.axes[best].copy()
-    return best_code, best_mask, best_normal, best_offset, best_axes, info, best
+    return (
+        best_code,
+        best_mask,
+        best_normal,
+        best_offset,
+        best_axes,
+        info,
+        best,
+        cands.normals,
+        cands.offsets,
+    )

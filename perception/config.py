@@ -320,6 +320,20 @@ class BoardConfig(_Section):
     missed for longer lets the next one be taken."""
     switch_reach_m: float = 0.01
     """A surface reaching this much less far than the last board is not it [m]."""
+    surface_memory_s: float = 1.0
+    """With ``selection``, a plane rejected as larger than the AoI (cut by opposite faces, or
+    by three: a bench top, a wall, a torso) is remembered this long after it was last seen so
+    [s]; a candidate in a remembered plane (``surface_match_deg``, ``surface_match_m``) is
+    rejected as well. What hides one of a bench top's cuts (the gripper coming in over it,
+    the board itself) does not make the bench a board: in a low offer the bench runs 5-8 cm
+    under the hand, within the plane-to-hand tolerance, and reaches further toward the robot
+    than the board does. The plane of the board last taken is never remembered. 0: off."""
+    surface_match_deg: float = 5.0
+    """A candidate is in a remembered plane when their normals are within this [deg]..."""
+    surface_match_m: float = 0.015
+    """...and the candidate's plane, at the point nearest the hand, lies within this of it [m]
+    (a bench seen again moves by the depth noise and the plane fit's error, a few mm; a board
+    held over it is centimetres above)."""
 
     _RANGES: ClassVar[Mapping[str, Range]] = {
         "min_target_extent_m": _NON_NEGATIVE,
@@ -330,6 +344,9 @@ class BoardConfig(_Section):
         "switch_deg": Range(0.0, 90.0),
         "switch_hold_s": Range(0.0, 10.0),
         "switch_reach_m": Range(0.0, 1.0),
+        "surface_memory_s": Range(0.0, 60.0),
+        "surface_match_deg": Range(0.0, 45.0),
+        "surface_match_m": Range(0.0, 0.5),
         "edge_on_link_px": Range(1, 16, integer=True),
         "edge_on_min_width_m": Range(0.0, 1.0),
         "thin_jump_m": Range(0.0, 1.0, lo_open=True),
@@ -554,6 +571,9 @@ class PerceptionConfig(_Section):
             "board_switch_deg": "board.switch_deg",
             "board_switch_hold_s": "board.switch_hold_s",
             "board_switch_reach_m": "board.switch_reach_m",
+            "board_surface_memory_s": "board.surface_memory_s",
+            "board_surface_match_deg": "board.surface_match_deg",
+            "board_surface_match_m": "board.surface_match_m",
             "extension_factor": "grasp.extension_factor",
             "grasp_reach_margin_m": "grasp.reach_margin_m",
             "grasp_edge_band_m": "grasp.edge_band_m",

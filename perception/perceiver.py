@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from perception._segment_kernels import VERDICT_SPANS
 from perception.aoi import (
     AoiCloud,
     aoi_box,
@@ -75,6 +76,9 @@ from perception.types import (
 __all__ = ["Perceiver"]
 
 _REFINE_RADIUS_SPACINGS = 5.0
+# Most surfaces remembered as larger than the AoI (``board.surface_memory_s``): a bench top,
+# a wall, a torso and some to spare; the oldest goes first.
+_MAX_SURFACES = 8
 """The coarse-to-fine grasp search reads every pixel within this many sample spacings of
 the strided grasp point (15 mm with 3 mm): at a slanted far edge the sample nearest the
 query point can be several samples along the edge from the pixel nearest it."""
@@ -126,13 +130,20 @@ class Perceiver:
         # How far each AoI face is moved out (lo x, y, z, hi x, y, z) [m]: the faces the
         # last board taken cut (``aoi.grow_m``).
         self._grow = np.zeros(6)
+        # Planes rejected as larger than the AoI: ((nx, ny, nz, offset), stamp [s]) each, and
+        # the plane of the board last taken with its stamp (``board.surface_memory_s``).
+        self._surfaces: list[tuple[np.ndarray, float]] = []
+        self._taken: tuple[np.ndarray, float] | None = None
 
     def reset(self) -> None:
-        """Clear the skeleton and plane filters (and reseed the generator if owned)."""
+        """Clear the skeleton and plane filters, the memory of the board and of the surfaces
+        larger than the AoI (and reseed the generator if owned)."""
         self._skeleton_filter.reset()
         self._plane_filter.reset()
         self._last_board = None
         self._grow = np.zeros(6)
+        self._surfaces = []
+        self._taken = None
         if self._own_rng:
             self.rng = np.random.default_rng(self.config.seed)
 
@@ -167,6 +178,47 @@ class Perceiver:
                 return True
         self._last_board = (np.array(seg.normal, dtype=float), reach, float(stamp_s))
         return False
+
+    def _same_plane(self, a: np.ndarray, b: np.ndarray, point: np.ndarray) -> bool:
+        """Planes ``a`` and ``b`` ((nx, ny, nz, offset) each) are one surface
+        (``board.surface_match_deg``, ``board.surface_match_m``): their normals that close,
+        and ``b`` at its point nearest ``point`` (3,) that near ``a``."""
+        cfg = self.config.board
+        na, nb = a[:3], b[:3]
+        if abs(float(na @ nb)) < math.cos(math.radians(cfg.surface_match_deg)):
+            return False
+        foot = point - (float(nb @ point) + float(b[3])) * nb
+        return abs(float(na @ foot) + float(a[3])) <= cfg.surface_match_m
+
+    def _known_surfaces(self, stamp_s: float) -> np.ndarray | None:
+        """(m, 4) the remembered surfaces larger than the AoI still within
+        ``board.surface_memory_s`` of ``stamp_s``; None: none (or the memory is off)."""
+        memory = self.config.board.surface_memory_s
+        rows = [p for p, t in self._surfaces if 0.0 <= stamp_s - t <= memory]
+        return np.array(rows) if rows else None
+
+    def _remember_surfaces(self, seg: BoardSegment, hand: np.ndarray, stamp_s: float) -> None:
+        """Remember this frame's candidates rejected as larger than the AoI (natively or as a
+        known surface), all but one in the plane of the board last taken within
+        ``board.surface_memory_s`` (a board cut by opposite faces on a frame stays a board)."""
+        cfg = self.config.board
+        if not cfg.selection or cfg.surface_memory_s <= 0.0:
+            return
+        info, planes = seg.candidates, seg.planes
+        if info is None or planes is None:
+            return
+        memory = cfg.surface_memory_s
+        kept = [(p, t) for p, t in self._surfaces if 0.0 <= stamp_s - t <= memory]
+        taken = self._taken
+        if taken is not None and not 0.0 <= stamp_s - taken[1] <= memory:
+            taken = None
+        for k in np.flatnonzero(info[:, 0] == VERDICT_SPANS).tolist():
+            plane = planes[k]
+            if taken is not None and self._same_plane(taken[0], plane, hand):
+                continue
+            kept = [(p, t) for p, t in kept if not self._same_plane(p, plane, hand)]
+            kept.append((plane.copy(), float(stamp_s)))
+        self._surfaces = kept[-_MAX_SURFACES:]
 
     def expected_aoi(self, skeleton: Skeleton) -> Box | None:
         """The AoI the next :meth:`update` with this raw ``skeleton`` will crop, computed
@@ -326,6 +378,8 @@ class Perceiver:
         self._frame_config = self._calibrated(frame, box, cloud.stride)
         found["depth_sigma_m"] = self._frame_sigma
         seg = self._segment_stage(frame, cloud, box, skel, clock)
+        if isinstance(seg, BoardSegment):
+            self._remember_surfaces(seg, skel.hand, frame.stamp_s)
         stage = "segment" if self.segmenter is None else "custom_segment"
         board = None if seg is None else self._board_of(cloud, seg)
         if board is None:
@@ -340,6 +394,7 @@ class Perceiver:
         plane = self._plane_stage(measured, board)
         found["plane"] = plane
         self._grow_faces(cube, board.points)
+        self._taken = (np.append(board.normal, board.offset), float(frame.stamp_s))
 
         grasp = self._grasp_stage(frame, box, plane, board, skel, cloud.stride, self_mask)
         clock.lap("grasp")
@@ -411,6 +466,7 @@ class Perceiver:
                 elbow=skel.elbow,
                 hand=skel.hand,
                 camera_origin=frame.world_from_camera[:3, 3].copy(),
+                known_surfaces=self._known_surfaces(frame.stamp_s),
             )
         return self.segmenter(cloud, self._frame_config, self.rng)
 

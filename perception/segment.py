@@ -50,8 +50,11 @@ class BoardSegment:
         candidates: (k, 9) per plane candidate :func:`segment_board` made (NaN rows: not
             made; the last row, with ``config.board.edge_on``, is the edge-on one):
             verdict (``perception._segment_kernels.VERDICT_*``), points, hand distance [m],
-            reach beyond the hand [m], extent [m], AoI faces touched, spans (0/1), pixels
-            hidden by another candidate, seen edge-on (0/1).
+            reach beyond the hand [m], extent [m], AoI faces touched, spans (0/1; 2: in
+            the plane of a known surface, ``known_surfaces`` of :func:`segment_board`),
+            pixels hidden by another candidate, seen edge-on (0/1).
+        planes: (k, 4) each candidate's plane ``(nx, ny, nz, offset)`` (rows of
+            ``candidates``; not made: zeros), or None.
         chosen: the row of ``candidates`` the mask is (-1: not reported).
         edge_on: the board is the edge-on candidate (``config.board.edge_on``): a board
             that needs ``config.ransac.min_inliers`` points, not ``board.min_target_points``.
@@ -65,6 +68,7 @@ class BoardSegment:
     candidates: np.ndarray | None = None
     edge_on: bool = False
     chosen: int = -1
+    planes: np.ndarray | None = None
 
 
 Segmenter = Callable[
@@ -73,6 +77,10 @@ Segmenter = Callable[
 """A board segmentation step: ``(cloud, config, rng)`` -> a (N,) bool mask of the board's
 points (or a :class:`BoardSegment`), or None when there is no board. Pass one as
 ``Perceiver(config, segmenter=...)``; the paper's heuristic is :func:`segment_board`."""
+
+
+# No known surfaces (writable: numba compiles a read-only array as another type).
+_NO_SURFACES = np.zeros((0, 4))
 
 
 def largest_component(
@@ -155,6 +163,7 @@ def segment_board(
     elbow: np.ndarray | None = None,
     hand: np.ndarray | None = None,
     camera_origin: np.ndarray | None = None,
+    known_surfaces: np.ndarray | None = None,
 ) -> BoardSegment | None:
     """The default :data:`Segmenter`: the paper's plane (§4.2), made to pick the board.
 
@@ -183,6 +192,11 @@ def segment_board(
     sliver of pixels one or two wide that the sensor's dropout next to depth jumps breaks
     apart, too few points for RANSAC to draw three of (``BoardSegment.edge_on``;
     :func:`perception._segment_kernels.thin_pixels`).
+    With selection, a board candidate in the plane of one of ``known_surfaces`` ((m, 4)
+    rows ``(nx, ny, nz, offset)``: surfaces rejected as larger than the AoI on earlier frames,
+    the Perceiver's memory, ``config.board.surface_memory_s``) is rejected as that surface:
+    normals within ``config.board.surface_match_deg``, planes within
+    ``config.board.surface_match_m`` at the point nearest the hand.
     ``lap(stage)`` (if given) is called after the "ransac" and "segment" stages.
     """
     selection = config.board.selection and box is not None and elbow is not None
@@ -234,10 +248,18 @@ def segment_board(
         thin_jump=board.thin_jump_m,
         thin_run=board.thin_px,
         edge_on_margin=board.edge_on_margin_m,
+        known_cos=math.cos(math.radians(board.surface_match_deg)),
+        known_dist=board.surface_match_m,
     )
-    scene = _segment_kernels.BoardScene(lo=lo, hi=hi, hand=hand_v, forearm=forearm, origin=origin)
-    code, mask, normal, offset, in_plane, info, chosen = _segment_kernels.select_board(
-        cloud.points, cloud.rows, cloud.cols, draws, scene, params
+    if selection and known_surfaces is not None and len(known_surfaces):
+        known = np.ascontiguousarray(known_surfaces, np.float64).reshape(-1, 4)
+    else:
+        known = _NO_SURFACES
+    scene = _segment_kernels.BoardScene(
+        lo=lo, hi=hi, hand=hand_v, forearm=forearm, origin=origin, known=known
+    )
+    code, mask, normal, offset, in_plane, info, chosen, normals, offsets = (
+        _segment_kernels.select_board(cloud.points, cloud.rows, cloud.cols, draws, scene, params)
     )
     if lap is not None:
         lap("ransac")
@@ -253,4 +275,5 @@ def segment_board(
         candidates=info,
         edge_on=bool(info[chosen, 8] == 1.0),
         chosen=int(chosen),
+        planes=np.column_stack((normals, offsets)),
     )

@@ -78,6 +78,9 @@ FLAT_DEFAULTS = {
     "board_switch_deg": 30.0,
     "board_switch_hold_s": 0.3,
     "board_switch_reach_m": 0.01,
+    "board_surface_memory_s": 1.0,
+    "board_surface_match_deg": 5.0,
+    "board_surface_match_m": 0.015,
     "min_plane_inliers": 30,
     "min_target_points": 50,
     "min_target_extent_m": 0.03,
@@ -108,7 +111,7 @@ def _get(cfg: PerceptionConfig, path: str) -> object:
 def test_every_flat_field_has_a_place_and_keeps_its_default() -> None:
     moved = PerceptionConfig.MOVED_FIELDS
     assert set(moved) | TOP == set(FLAT_DEFAULTS) | {"robot_reference"}
-    assert set(moved).isdisjoint(TOP) and len(moved) + len(TOP) == 61
+    assert set(moved).isdisjoint(TOP) and len(moved) + len(TOP) == 64
     for old, default in FLAT_DEFAULTS.items():
         path = moved.get(old, old)
         value = _get(CFG, path)
