@@ -252,8 +252,9 @@ class Episode:
             self.last_frame = frame
         result = self.faults.on_result(result)
         mon = self.camera_monitor
-        if mon is not None and not mon.calibrated:
-            # Hold still rather than act on a camera the robot's own arm contradicts.
+        if mon is not None and not mon.trusted:
+            # Hold still rather than act on a camera the robot's own arm contradicts (or
+            # has not confirmed yet, though it could see the arm).
             return None
         return result
 

@@ -41,7 +41,7 @@ def test_a_knocked_camera_is_corrected_from_the_arm(mode: str, bump_deg: float) 
     assert abs(res.correction_deg - bump_deg) < 0.5
 
 
-def test_without_the_robot_in_view_the_check_fails_and_the_robot_holds() -> None:
+def test_a_camera_that_measures_none_of_the_arm_fails_and_the_robot_holds() -> None:
     ep = build_episode("nominal", 12, sensing="window")
     mon = ep.camera_monitor
     believed = world_from_optical(ep.data, ep.camera_id)
@@ -76,3 +76,76 @@ def test_bad_config_and_pixels_are_named() -> None:
     with pytest.raises(ConfigError, match="pixels must lie"):
         ep.camera.measure_pixels(ep.data, np.array([480]), np.array([2]))
     ep.camera.close()
+
+
+def _looking_away(ep) -> np.ndarray:
+    """The camera's true pose turned 180 degrees about its vertical image axis: the robot
+    (and the whole cell) behind it."""
+    truth = world_from_optical(ep.data, ep.camera_id)
+    away = truth.copy()
+    away[:3, :3] = truth[:3, :3] @ np.diag([-1.0, 1.0, -1.0])
+    return away
+
+
+def test_a_camera_that_cannot_see_the_robot_uses_its_installed_calibration() -> None:
+    """No check can contradict a calibration while the robot is out of the camera's view: the
+    installed one is used (``trusted``), nothing is measured, and the check is tried again;
+    the first check with the robot in view calibrates as at the start."""
+    ep = build_episode("nominal", 12, sensing="window")
+    mon = ep.camera_monitor
+    never = lambda r, c: pytest.fail("a check with the robot out of view measured pixels")  # noqa: E731
+    text = mon.update(0.0, ep.measured_q(), _looking_away(ep), never)
+    assert text is not None and "out of the camera's view" in text
+    assert mon.trusted and mon.unverified and not mon.calibrated
+    assert mon.last is not None and not mon.last.in_view and mon.last.pixels == 0
+    assert mon.due(mon.check.config.retry_s) and not mon.due(0.5 * mon.check.config.retry_s)
+    assert mon.update(0.2, ep.measured_q(), _looking_away(ep), never) is None  # still no view
+    truth = world_from_optical(ep.data, ep.camera_id)
+    text = mon.update(0.4, ep.measured_q(), truth, _reader(ep, "window"))
+    ep.camera.close()
+    assert text is not None and "calibrated" in text
+    assert mon.calibrated and not mon.unverified and mon.trusted
+
+
+def test_an_unverified_camera_that_the_arm_contradicts_holds_still() -> None:
+    """Unverified, then a check with the robot well in view that measures none of it: the
+    camera is not what the robot believes, and the loop holds still."""
+    ep = build_episode("nominal", 12, sensing="window")
+    mon = ep.camera_monitor
+    mon.update(0.0, ep.measured_q(), _looking_away(ep), lambda r, c: np.zeros(len(r)))
+    assert mon.trusted
+    truth = world_from_optical(ep.data, ep.camera_id)
+    text = mon.update(0.2, ep.measured_q(), truth, lambda r, c: np.zeros(len(r)))
+    ep.camera.close()
+    assert mon.last is not None and mon.last.in_view
+    assert mon.last.visible >= 2 * mon.check.config.min_inliers
+    assert text is not None and "holding still" in text
+    assert not mon.trusted
+
+
+@pytest.mark.parametrize(("seed", "model"), [(69, "kinect_v1"), (3017, "realsense_d415")])
+def test_cameras_high_over_the_zone_hand_over(seed: int, model: str) -> None:
+    """``sensors`` cameras that see the arm at its ready pose hardly or not at all (a Kinect 1
+    m above the handover zone sees 113 robot points, 150 needed; a D415 2 m up and looking
+    down 75 degrees, 130): they held still for the whole episode. Now the installed
+    calibration is used until the arm comes into view during the approach, and checked
+    there."""
+    events: list[str] = []
+
+    class Watch:
+        def on_start(self, e: object) -> None: ...
+        def on_cycle(self, *a: object) -> None: ...
+        def on_end(self, e: object, r: object) -> None: ...
+
+        def on_event(self, e: object, text: str) -> None:
+            if text.startswith("camera check"):
+                events.append(text)
+
+    ep = build_episode("sensors", seed, sensing="window")
+    assert ep.spec.scene.camera.model == model
+    rec = ep.run(Watch())  # type: ignore[arg-type]
+    assert rec.outcome == "success"
+    assert "out of the camera's view" in events[0]
+    assert any("calibrated" in t for t in events[1:])
+    assert not any("holding still" in t for t in events)
+    assert rec.camera_error_deg is not None and rec.camera_error_deg < 0.5

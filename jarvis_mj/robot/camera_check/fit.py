@@ -44,6 +44,10 @@ class CameraCheckResult:
         inliers: points within the last trimming distance.
         pixels: pixels measured.
         why: what failed ("" when ok).
+        in_view: the robot's model, at the starting pose, shows at least ``min_inliers``
+            cells outside the excluded box (:meth:`CameraCheck.visible_cells`); False: the
+            check measured nothing, for it could not tell a good calibration from a bad one.
+        visible: those cells' count (:meth:`CameraCheck.visible_cells`).
     """
 
     ok: bool
@@ -54,6 +58,8 @@ class CameraCheckResult:
     inliers: int
     pixels: int
     why: str = ""
+    in_view: bool = True
+    visible: int = 0
 
 
 def pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
@@ -128,6 +134,23 @@ class CameraCheck:
         np.minimum.at(zbuf, gi[inside] * gw + gj[inside], uvz[inside, 2])
         zbuf[~np.isfinite(zbuf)] = 0.0
         return zbuf.reshape(gh, gw)
+
+    def visible_cells(
+        self,
+        pose: np.ndarray,
+        surface: tuple[np.ndarray, np.ndarray],
+        exclude: Box | None = None,
+    ) -> int:
+        """How many cells (``cell_px``) of the image the model's samples facing the camera at
+        ``pose`` fall in, leaving out the samples within ``EXCLUDE_MARGIN_M`` of ``exclude``:
+        the most robot points a check of this pose can measure, about."""
+        p, n = surface
+        if exclude is not None:
+            margin = exclude.half_size + EXCLUDE_MARGIN_M
+            out = np.any(np.abs(p - exclude.center) > margin, axis=1)
+            p, n = p[out], n[out]
+        uvz = self._facing(pose, (p, n))
+        return int(np.count_nonzero(self._grid(uvz, self.config.cell_px)))
 
     def _cells_to_pixels(self, cells: np.ndarray, cell: int) -> tuple[np.ndarray, np.ndarray]:
         rows, cols = np.nonzero(cells)
@@ -208,6 +231,13 @@ class CameraCheck:
         start = np.array(world_from_camera, dtype=float)
         self.body.pose(q_measured)
         surface = self.surface.world()  # the model's samples in world, at q_measured
+        visible = self.visible_cells(start, surface, exclude)
+        if visible < cfg.min_inliers:
+            # Not even a perfect calibration would show enough of the robot: no evidence.
+            self.rays_cast = 0
+            return CameraCheckResult(
+                False, start, 0.0, 0.0, math.nan, 0, 0, "robot not in view", False, visible
+            )
         pose, npix = self.coarse(start, read, surface) if coarse else (start, 0)
         # Fine: the cells (cell_px) around the model's projection at the coarse pose.
         uvz = self._facing(pose, surface)
@@ -221,7 +251,9 @@ class CameraCheck:
         npix += int(rows.size)
         self.rays_cast = npix
         if rows.size == 0:
-            return CameraCheckResult(False, start, 0.0, 0.0, math.nan, 0, 0, "robot not in view")
+            return CameraCheckResult(
+                False, start, 0.0, 0.0, math.nan, 0, 0, "robot not in view", True, visible
+            )
         z = np.asarray(read(rows, cols), dtype=float)
         ok = (z > 0) & np.isfinite(z)
         pc = np.column_stack(
@@ -232,7 +264,9 @@ class CameraCheck:
             margin = exclude.half_size + EXCLUDE_MARGIN_M
             pc = pc[np.any(np.abs(pw0 - exclude.center) > margin, axis=1)]
         if pc.shape[0] < cfg.min_inliers:
-            return CameraCheckResult(False, start, 0.0, 0.0, math.nan, 0, npix, "too few returns")
+            return CameraCheckResult(
+                False, start, 0.0, 0.0, math.nan, 0, npix, "too few returns", True, visible
+            )
         # The model's surface that can face the camera near this pose (a margin of normals).
         model_p, model_n = surface
         cam0 = pose[:3, 3]
@@ -286,7 +320,9 @@ class CameraCheck:
             why = f"residual {rms * 1e3:.1f} mm (> {cfg.max_rms_m * 1e3:.1f} mm)"
         elif step_deg > cfg.max_step_deg or step_m > cfg.max_step_m:
             why = f"not converged (last step {step_deg:.3f} deg, {step_m * 1e3:.2f} mm)"
-        return CameraCheckResult(not why, pose, corr_deg, corr_m, rms, inl, npix, why)
+        return CameraCheckResult(
+            not why, pose, corr_deg, corr_m, rms, inl, npix, why, True, visible
+        )
 
 
 def _shift_scores(

@@ -12,7 +12,14 @@ import numpy as np
 from jarvis_mj.robot.camera_check.fit import CameraCheck, CameraCheckResult, DepthReader, pose_error
 from perception import Box
 
-__all__ = ["CameraMonitor"]
+__all__ = ["EVIDENCE_FACTOR", "CameraMonitor"]
+
+EVIDENCE_FACTOR = 2.0
+"""While the installed calibration is used unverified, a check that does not fit ends the trust
+in it only with the robot this many times ``min_inliers`` cells in view: at the edge of the
+image about four in five of the robot's cells fit (``sensors`` seed 69: 136 of 167 as the arm
+came into view, then 170 of 207 a check later), so a check there can fall short with a good
+calibration."""
 
 
 class CameraMonitor:
@@ -25,9 +32,21 @@ class CameraMonitor:
     ``calibrated``, verified every ``recheck_s``. A calibrated camera whose check no longer
     fits at all (the camera moved again) is uncalibrated: the loop holds still again.
 
+    A check can only contradict a calibration where the robot is in the camera's view: a
+    camera placed so that the robot's model, seen from the believed pose, shows fewer than
+    ``min_inliers`` cells (a camera high over the handover zone sees the arm at its ready
+    pose only at the edge of the image, if at all) measures nothing
+    (:attr:`CameraCheckResult.in_view` False). Before any check has seen the robot, the
+    installed calibration is then used (:attr:`unverified`) and checked again every
+    ``retry_s``; the first check with the robot in view decides as at the start (a pass
+    calibrates, a misfit with the robot well in view, :data:`EVIDENCE_FACTOR`, holds
+    still). A calibrated camera stays calibrated while the robot is out of view.
+
     Attributes:
         correction: (4, 4) corrected = correction @ believed (world frame).
         calibrated: the last check passed (or a verification did not fail outright).
+        unverified: no check has seen the robot yet, for it was out of the camera's view:
+            the installed calibration is used meanwhile.
         last: the last check's result.
         checks, failures: how many checks ran, and how many did not pass.
         check_ms: wall time of each check [ms].
@@ -38,6 +57,7 @@ class CameraMonitor:
         self.check = check
         self.correction = np.eye(4)
         self.calibrated = False
+        self.unverified = False
         self.last: CameraCheckResult | None = None
         self.checks = 0
         self.failures = 0
@@ -45,6 +65,12 @@ class CameraMonitor:
         self.rays: list[int] = []
         self._next_t = -math.inf
         self._estimated = False
+
+    @property
+    def trusted(self) -> bool:
+        """Whether perception may be acted on: the camera is calibrated, or no check could
+        see the robot yet (:attr:`unverified`)."""
+        return self.calibrated or self.unverified
 
     def corrected(self, believed: np.ndarray) -> np.ndarray:
         """The pose the robot uses: the believed calibration with the correction applied."""
@@ -85,8 +111,23 @@ class CameraMonitor:
         self.rays.append(res.pixels)
         self.checks += 1
         self.last = res
+        if not res.in_view:
+            self._next_t = t + (cfg.recheck_s if self.calibrated else cfg.retry_s)
+            if self.calibrated or self.unverified or self._estimated or self.failures:
+                return None  # no evidence either way: the state stands
+            self.unverified = True
+            return (
+                "camera check: the robot is out of the camera's view; using the installed "
+                "calibration until it comes into view"
+            )
         was = self.calibrated
         fits = res.inliers >= cfg.min_inliers and res.rms_m <= cfg.max_rms_m
+        if self.unverified and not fits and res.visible < EVIDENCE_FACTOR * cfg.min_inliers:
+            self._next_t = t + cfg.retry_s
+            return None  # the robot at the edge of the view: no evidence yet
+        # The robot in view: a pass calibrates, a fit refines the estimate, a misfit ends
+        # the trust in the installed calibration.
+        self.unverified = self.unverified and fits and not res.ok
         if (
             was
             and fits
