@@ -149,3 +149,30 @@ def test_cameras_high_over_the_zone_hand_over(seed: int, model: str) -> None:
     assert any("calibrated" in t for t in events[1:])
     assert not any("holding still" in t for t in events)
     assert rec.camera_error_deg is not None and rec.camera_error_deg < 0.5
+
+
+def test_a_fit_that_slides_off_the_arm_is_not_taken() -> None:
+    """``sensors`` seed 3089: a Kinect v2 2 m up, looking down 75 degrees on the arm. From the
+    true pose the ICP slid 8 degrees off along the arm's top surfaces (a few bench points 5-6
+    cm from the gripper pulled it, the first trimming distance being 6 cm), and retry by retry
+    to 20 degrees, where 168 points fitted with 5.1 mm of residual and it was taken as the
+    calibration. The model at that pose explains 9% of the robot's pixels; a good fit, 70% or
+    more. No such estimate is taken now: the robot holds still (safe, though it times out)."""
+    ep = build_episode("sensors", 3089, sensing="window")
+    assert ep.spec.scene.camera.model == "kinect_v2"
+    ep.spec = dataclasses.replace(ep.spec, time_limit_s=6.5)
+    rec = ep.run()
+    mon = ep.camera_monitor
+    assert not mon.calibrated and not mon.trusted
+    assert mon.checks > 10 and mon.failures == mon.checks
+    # the pose the robot used all along is the installed one, never the slid estimate
+    assert rec.camera_error_deg is not None and rec.camera_error_deg < 1.0
+
+
+def test_good_fits_explain_the_robots_pixels() -> None:
+    """The agreement of a good check is high (what ``min_agreement`` is set from)."""
+    ep = build_episode("nominal", 11, sensing="window")
+    truth = world_from_optical(ep.data, ep.camera_id)
+    res = ep.camera_monitor.check.run(ep.measured_q(), truth, _reader(ep, "window"))
+    ep.camera.close()
+    assert res.ok and res.agreement > 0.8

@@ -39,6 +39,13 @@ class CameraCheckConfig:
             error (a knock turns the camera on its mount more than it moves it); 0 = none.
         min_inliers: a check needs this many points within the last trimming distance.
         max_rms_m: ... and their point-to-plane RMS at most this.
+        min_agreement: ... and at least this share of the measured pixels where the model, at
+            the fitted pose, shows the robot agree with its depth
+            (:meth:`~jarvis_mj.robot.camera_check.CameraCheck.agreement`). Measured on 236
+            checks of 62 episodes (`sensors`, `cameras`, `faults_camera_bump`, `low_offer`,
+            `drift_approach`, `nominal`): every fit within 1 deg of the truth had 0.70 or
+            more (median 0.90); the fit that slid 20 deg off along a top-down view of the arm
+            (`sensors` seed 3089) 0.09, its way there 0.6 down to 0.1.
         max_step_deg, max_step_m: ... and its last round's update at most this.
         recheck_s: a passed calibration is verified this often.
         recheck_tolerance_deg, recheck_tolerance_m: a verification within this of the
@@ -58,6 +65,7 @@ class CameraCheckConfig:
     translation_prior_m: float = 0.003
     min_inliers: int = 150
     max_rms_m: float = 0.006
+    min_agreement: float = 0.5
     max_step_deg: float = 0.15
     max_step_m: float = 0.003
     recheck_s: float = 3.0
@@ -98,6 +106,7 @@ class CameraCheckConfig:
                 "translation_prior_m": Range(0.0, 1.0),
                 "min_inliers": Range(6, 100000, integer=True),
                 "max_rms_m": Range(0.0, 0.1, lo_open=True),
+                "min_agreement": Range(0.0, 1.0),
                 "max_step_deg": Range(0.0, 10.0, lo_open=True),
                 "max_step_m": Range(0.0, 0.1, lo_open=True),
                 "recheck_s": Range(0.0, 60.0, lo_open=True),

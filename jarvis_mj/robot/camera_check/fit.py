@@ -25,6 +25,7 @@ from perception import Box, CameraIntrinsics
 
 __all__ = ["CameraCheck", "CameraCheckResult", "DepthReader", "pose_error"]
 
+AGREE_M = 0.03  # a measured depth this close to the model's agrees with it [m]
 EXCLUDE_MARGIN_M = 0.05  # the excluded box is grown by this [m] (the pose may be off)
 NOISE_M = 0.003  # the depth noise the least squares weighs the prior against [m]
 # Measures the depth at pixel (rows, cols) arrays: returns z-depth [m] (0 = no return).
@@ -48,6 +49,8 @@ class CameraCheckResult:
             cells outside the excluded box (:meth:`CameraCheck.visible_cells`); False: the
             check measured nothing, for it could not tell a good calibration from a bad one.
         visible: those cells' count (:meth:`CameraCheck.visible_cells`).
+        agreement: of the measured pixels where the model, at the pose the fit ended at,
+            shows the robot, the share whose depth agrees with it (:meth:`CameraCheck.agreement`).
     """
 
     ok: bool
@@ -60,6 +63,7 @@ class CameraCheckResult:
     why: str = ""
     in_view: bool = True
     visible: int = 0
+    agreement: float = math.nan
 
 
 def pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
@@ -151,6 +155,28 @@ class CameraCheck:
             p, n = p[out], n[out]
         uvz = self._facing(pose, (p, n))
         return int(np.count_nonzero(self._grid(uvz, self.config.cell_px)))
+
+    def agreement(
+        self,
+        pose: np.ndarray,
+        surface: tuple[np.ndarray, np.ndarray],
+        rows: np.ndarray,
+        cols: np.ndarray,
+        z: np.ndarray,
+    ) -> float:
+        """Of the measured pixels (``rows``, ``cols``) (P,) with z-depths ``z`` [m] that fall in
+        a cell (``cell_px``) where the model's samples facing the camera at ``pose`` show the
+        robot, the share whose depth lies within ``AGREE_M`` of the model's there: a fit that
+        explains the robot explains most of its pixels (the rest are hidden by what is in
+        front of it, or lie on its silhouette's edge). NaN: no such pixel."""
+        cell = self.config.cell_px
+        pred = self._grid(self._facing(pose, surface), cell)
+        zp = pred[rows // cell, cols // cell]
+        shown = zp > 0
+        n = int(np.count_nonzero(shown))
+        if n == 0:
+            return math.nan
+        return float(np.count_nonzero(np.abs(z[shown] - zp[shown]) < AGREE_M)) / n
 
     def _cells_to_pixels(self, cells: np.ndarray, cell: int) -> tuple[np.ndarray, np.ndarray]:
         rows, cols = np.nonzero(cells)
@@ -259,10 +285,12 @@ class CameraCheck:
         pc = np.column_stack(
             [(cols[ok] - k.cx) / k.fx * z[ok], (rows[ok] - k.cy) / k.fy * z[ok], z[ok]]
         )
+        keep = np.ones(pc.shape[0], dtype=bool)
         if exclude is not None and pc.shape[0]:
             pw0 = pc @ pose[:3, :3].T + pose[:3, 3]
             margin = exclude.half_size + EXCLUDE_MARGIN_M
-            pc = pc[np.any(np.abs(pw0 - exclude.center) > margin, axis=1)]
+            keep = np.any(np.abs(pw0 - exclude.center) > margin, axis=1)
+            pc = pc[keep]
         if pc.shape[0] < cfg.min_inliers:
             return CameraCheckResult(
                 False, start, 0.0, 0.0, math.nan, 0, npix, "too few returns", True, visible
@@ -318,10 +346,13 @@ class CameraCheck:
             why = f"{inl} robot points fit (< {cfg.min_inliers})"
         elif not rms <= cfg.max_rms_m:
             why = f"residual {rms * 1e3:.1f} mm (> {cfg.max_rms_m * 1e3:.1f} mm)"
-        elif step_deg > cfg.max_step_deg or step_m > cfg.max_step_m:
+        agree = self.agreement(pose, surface, rows[ok][keep], cols[ok][keep], z[ok][keep])
+        if not why and not agree >= cfg.min_agreement:
+            why = f"{agree:.0%} of the robot's pixels agree (< {cfg.min_agreement:.0%})"
+        elif not why and (step_deg > cfg.max_step_deg or step_m > cfg.max_step_m):
             why = f"not converged (last step {step_deg:.3f} deg, {step_m * 1e3:.2f} mm)"
         return CameraCheckResult(
-            not why, pose, corr_deg, corr_m, rms, inl, npix, why, True, visible
+            not why, pose, corr_deg, corr_m, rms, inl, npix, why, True, visible, agree
         )
 
 

@@ -121,7 +121,14 @@ class CameraMonitor:
                 "calibration until it comes into view"
             )
         was = self.calibrated
-        fits = res.inliers >= cfg.min_inliers and res.rms_m <= cfg.max_rms_m
+        # A fit: enough of the robot's points, a small residual, and the model at the fitted
+        # pose explains the robot's pixels (a fit can slide along the arm's surfaces to a
+        # pose where it does not).
+        fits = (
+            res.inliers >= cfg.min_inliers
+            and res.rms_m <= cfg.max_rms_m
+            and res.agreement >= cfg.min_agreement
+        )
         if self.unverified and not fits and res.visible < EVIDENCE_FACTOR * cfg.min_inliers:
             self._next_t = t + cfg.retry_s
             return None  # the robot at the edge of the view: no evidence yet
@@ -157,6 +164,9 @@ class CameraMonitor:
         self.calibrated = False
         if not fits:
             self._estimated = False  # search coarsely again
+            if not was:
+                # from the installed calibration: an estimate that led to no fit is no start
+                self.correction = np.eye(4)
         if was or self.failures == 1:
             return f"camera check failed: {res.why}; holding still"
         return None
