@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import pytest
 from jarvis_mj.episode.faults import bump_rotation
 from jarvis_mj.episode.loop import build_episode
 from jarvis_mj.errors import ConfigError
-from jarvis_mj.robot.camera_check import CameraCheckConfig, pose_error
+from jarvis_mj.robot.camera_check import CameraCheckConfig, fit, pose_error
 from jarvis_mj.sim.sensors import world_from_optical
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
@@ -151,13 +152,15 @@ def test_cameras_high_over_the_zone_hand_over(seed: int, model: str) -> None:
     assert rec.camera_error_deg is not None and rec.camera_error_deg < 0.5
 
 
-def test_a_fit_that_slides_off_the_arm_is_not_taken() -> None:
-    """``sensors`` seed 3089: a Kinect v2 2 m up, looking down 75 degrees on the arm. From the
-    true pose the ICP slid 8 degrees off along the arm's top surfaces (a few bench points 5-6
-    cm from the gripper pulled it, the first trimming distance being 6 cm), and retry by retry
-    to 20 degrees, where 168 points fitted with 5.1 mm of residual and it was taken as the
-    calibration. The model at that pose explains 9% of the robot's pixels; a good fit, 70% or
-    more. No such estimate is taken now: the robot holds still (safe, though it times out)."""
+def test_a_fit_that_slides_off_the_arm_is_not_taken(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``sensors`` seed 3089: a Kinect v2 2 m up, looking down 75 degrees on the arm. With the
+    fixed trimming distances alone (``TRIM_MEDIANS`` off) the ICP slid 8 degrees off the
+    true pose along the arm's top surfaces (a few bench points 5-6 cm from the gripper pulled
+    it, the first trimming distance being 6 cm), and retry by retry to 20 degrees, where 168
+    points fitted with 5.1 mm of residual and it was taken as the calibration. The model at
+    that pose explains 9% of the robot's pixels; a good fit 70% or more: no such estimate is
+    taken (the robot holds still: safe, though it would time out)."""
+    monkeypatch.setattr(fit, "TRIM_MEDIANS", math.inf)
     ep = build_episode("sensors", 3089, sensing="window")
     assert ep.spec.scene.camera.model == "kinect_v2"
     ep.spec = dataclasses.replace(ep.spec, time_limit_s=6.5)
@@ -167,6 +170,17 @@ def test_a_fit_that_slides_off_the_arm_is_not_taken() -> None:
     assert mon.checks > 10 and mon.failures == mon.checks
     # the pose the robot used all along is the installed one, never the slid estimate
     assert rec.camera_error_deg is not None and rec.camera_error_deg < 1.0
+
+
+def test_a_top_down_view_of_the_arm_calibrates() -> None:
+    """The same seed with the correspondences trimmed to ``TRIM_MEDIANS`` median distances:
+    the bench points under the gripper are left out from the first round, and the check
+    calibrates within 0.5 deg and 5 mm of the truth; the episode hands over."""
+    ep = build_episode("sensors", 3089, sensing="window")
+    rec = ep.run()
+    assert rec.outcome == "success"
+    assert rec.camera_error_deg is not None and rec.camera_error_deg < 0.5
+    assert rec.camera_error_mm is not None and rec.camera_error_mm < 5.0
 
 
 def test_good_fits_explain_the_robots_pixels() -> None:

@@ -25,6 +25,7 @@ from perception import Box, CameraIntrinsics
 
 __all__ = ["CameraCheck", "CameraCheckResult", "DepthReader", "pose_error"]
 
+TRIM_MEDIANS = 4.0  # an ICP round's correspondences lie within this many median distances
 AGREE_M = 0.03  # a measured depth this close to the model's agrees with it [m]
 EXCLUDE_MARGIN_M = 0.05  # the excluded box is grown by this [m] (the pose may be off)
 NOISE_M = 0.003  # the depth noise the least squares weighs the prior against [m]
@@ -312,6 +313,13 @@ class CameraCheck:
                 pw = pc @ pose[:3, :3].T + cam
                 dist, idx = tree.query(pw, distance_upper_bound=trim)
                 sel = np.isfinite(dist)
+                if sel.any():
+                    # No farther than TRIM_MEDIANS median distances (a pose already close
+                    # leaves out what lies centimetres off the arm, the bench under the
+                    # gripper), nor nearer than the last trimming distance.
+                    cut = max(trims[-1], TRIM_MEDIANS * float(np.median(dist[sel])))
+                    if cut < trim:
+                        sel &= dist < cut
                 inl = int(sel.sum())
                 if inl < 6:
                     break
