@@ -76,12 +76,12 @@ from perception.types import (
 __all__ = ["Perceiver"]
 
 _REFINE_RADIUS_SPACINGS = 5.0
-# Most surfaces remembered as larger than the AoI (``board.surface_memory_s``): a bench top,
-# a wall, a torso and some to spare; the oldest goes first.
-_MAX_SURFACES = 8
 """The coarse-to-fine grasp search reads every pixel within this many sample spacings of
 the strided grasp point (15 mm with 3 mm): at a slanted far edge the sample nearest the
 query point can be several samples along the edge from the pixel nearest it."""
+_MAX_SURFACES = 8
+"""Most surfaces remembered as larger than the AoI (``board.surface_memory_s``): a bench top,
+a wall, a torso and some to spare; the oldest goes first."""
 
 
 class Perceiver:
@@ -199,7 +199,7 @@ class Perceiver:
 
     def _remember_surfaces(self, seg: BoardSegment, hand: np.ndarray, stamp_s: float) -> None:
         """Remember this frame's candidates rejected as larger than the AoI (natively or as a
-        known surface), all but one in the plane of the board last taken within
+        known surface), except one in the plane of the board taken within the last
         ``board.surface_memory_s`` (a board cut by opposite faces on a frame stays a board)."""
         cfg = self.config.board
         if not cfg.selection or cfg.surface_memory_s <= 0.0:
