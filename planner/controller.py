@@ -518,9 +518,15 @@ class HandoffController:
         target = machine.target
         if chooser is None or target.position is None or target.rotation is None:
             return
-        blocked = chooser.zone_blocks(
-            result, tcp_p, tcp_r, GraspFrame(target.position, target.rotation), t
-        )
+        if chooser.no_pinch:
+            # The set's last look at the board before the latch found the person's fingers
+            # where every member's pads would close (the verdict stands while latched: the
+            # set is not scored then). pinch seed 3214 closed a pad on them so, at 11 N.
+            blocked: bool | None = True
+        else:
+            blocked = chooser.zone_blocks(
+                result, tcp_p, tcp_r, GraspFrame(target.position, target.rotation), t
+            )
         if blocked is None:
             return  # not known this frame: as it was
         if not blocked:
