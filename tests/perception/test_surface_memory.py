@@ -88,6 +88,18 @@ def _bench_rows(seg: BoardSegment, cloud: AoiCloud) -> np.ndarray:
     return np.flatnonzero(made & (np.abs(z - BENCH_Z) < 0.01))
 
 
+def _hidden() -> AoiCloud:
+    """The frame with the bench's strip along the y-hi face hidden (its third cut gone)."""
+    return _cloud(np.random.default_rng(2), hide_y_above=0.17)
+
+
+def _known_bench() -> np.ndarray:
+    """(1, 4) the bench's plane as the whole frame's segmentation rejects it."""
+    whole = _cloud(np.random.default_rng(1))
+    first = _segment(whole, CFG, None)
+    return first.planes[_bench_rows(first, whole)]
+
+
 def test_the_whole_bench_spans_the_aoi_and_the_board_is_taken() -> None:
     cloud = _cloud(np.random.default_rng(1))
     seg = _segment(cloud, CFG, None)
@@ -100,17 +112,14 @@ def test_the_whole_bench_spans_the_aoi_and_the_board_is_taken() -> None:
 
 def test_a_hidden_cut_makes_the_bench_a_board_without_the_memory() -> None:
     """The failure the memory mends: the bench reaches further than the board."""
-    cloud = _cloud(np.random.default_rng(2), hide_y_above=0.17)
+    cloud = _hidden()
     seg = _segment(cloud, CFG, None)
     assert abs(_chosen_z(seg, cloud) - BENCH_Z) < 0.005
 
 
 def test_a_remembered_bench_stays_rejected_when_a_cut_is_hidden() -> None:
-    whole = _cloud(np.random.default_rng(1))
-    first = _segment(whole, CFG, None)
-    known = first.planes[_bench_rows(first, whole)]
-    hidden = _cloud(np.random.default_rng(2), hide_y_above=0.17)
-    seg = _segment(hidden, CFG, known)
+    hidden = _hidden()
+    seg = _segment(hidden, CFG, _known_bench())
     bench = _bench_rows(seg, hidden)
     assert len(bench) == 1
     assert seg.candidates[bench[0], 0] == kernels.VERDICT_SPANS
@@ -121,11 +130,9 @@ def test_a_remembered_bench_stays_rejected_when_a_cut_is_hidden() -> None:
 @pytest.mark.parametrize("shift", [0.03, -0.03])
 def test_a_plane_a_few_cm_off_the_known_one_is_not_it(shift: float) -> None:
     """A board held over the bench is centimetres above it: not the bench."""
-    whole = _cloud(np.random.default_rng(1))
-    first = _segment(whole, CFG, None)
-    known = first.planes[_bench_rows(first, whole)].copy()
+    known = _known_bench().copy()
     known[:, 3] -= shift * known[:, 2]  # the plane moved along z by ``shift``
-    hidden = _cloud(np.random.default_rng(2), hide_y_above=0.17)
+    hidden = _hidden()
     seg = _segment(hidden, CFG, known)
     assert abs(_chosen_z(seg, hidden) - BENCH_Z) < 0.005
 
@@ -155,7 +162,7 @@ def test_the_perceiver_remembers_across_frames_and_forgets() -> None:
     p._remember_surfaces(spanning_board, HAND, 0.1)
     known = p._known_surfaces(0.1)
     assert known is not None and known.shape == (1, 4)
-    hidden = _cloud(np.random.default_rng(2), hide_y_above=0.17)
+    hidden = _hidden()
     assert abs(_chosen_z(_segment(hidden, CFG, p._known_surfaces(0.9)), hidden) - BOARD_Z) < 5e-3
     assert p._known_surfaces(0.1 + CFG.board.surface_memory_s + 0.01) is None
     p.reset()
